@@ -1,0 +1,101 @@
+cmake_minimum_required(VERSION 3.25)
+project(caravan VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Centralized MPC for collaborative loco-manipulation")
+include(GNUInstallDirs)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CARAVAN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CARAVAN_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(CARAVAN_WERROR "Treat warnings as errors" OFF)
+# Tuning for the build machine gives the benchmark numbers in the README; switch it off for packages.
+option(CARAVAN_NATIVE "Compile with -march=native" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_library(caravan_warnings INTERFACE)
+target_compile_options(caravan_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${CARAVAN_WERROR}>:-Werror>)
+
+# One static library per concept (src/<module>/*.cpp), so that each module builds and tests on its
+# own; `caravan::caravan` links them all.
+set(CARAVAN_MODULES model terrain gait qp ocp sqp mpc sim io)
+set(caravan_model_DEPS)
+set(caravan_terrain_DEPS caravan_model)
+set(caravan_gait_DEPS)
+set(caravan_qp_DEPS)
+set(caravan_ocp_DEPS caravan_model caravan_terrain caravan_gait caravan_qp)
+set(caravan_sqp_DEPS caravan_ocp caravan_qp)
+set(caravan_mpc_DEPS caravan_sqp)
+set(caravan_sim_DEPS caravan_mpc)
+set(caravan_io_DEPS caravan_sim)
+foreach(module ${CARAVAN_MODULES})
+  set(target caravan_${module})
+  file(GLOB ${target}_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${module}/*.cpp)
+  if(NOT ${target}_SOURCES)
+    add_library(${target} INTERFACE)
+    target_link_libraries(${target} INTERFACE ${${target}_DEPS} Eigen3::Eigen)
+    target_include_directories(${target} INTERFACE
+      $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+    continue()
+  endif()
+  add_library(${target} STATIC ${${target}_SOURCES})
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${module})
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+  target_link_libraries(${target} PUBLIC ${${target}_DEPS} Eigen3::Eigen
+                        PRIVATE yaml-cpp tinyxml2::tinyxml2 nlohmann_json::nlohmann_json
+                                $<BUILD_INTERFACE:caravan_warnings>)
+  # Where the shipped robot descriptions live when the library is used from the build tree.
+  target_compile_definitions(${target} PRIVATE
+    CARAVAN_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    CARAVAN_INSTALL_DATA_DIR="${CMAKE_INSTALL_PREFIX}/share/caravan")
+  if(CARAVAN_NATIVE)
+    target_compile_options(${target} PUBLIC -march=native)
+  endif()
+endforeach()
+add_library(caravan INTERFACE)
+add_library(caravan::caravan ALIAS caravan)
+foreach(module ${CARAVAN_MODULES})
+  target_link_libraries(caravan INTERFACE caravan_${module})
+endforeach()
+
+if(EXISTS ${PROJECT_SOURCE_DIR}/apps/CMakeLists.txt)
+  add_subdirectory(apps)
+endif()
+
+if(CARAVAN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CARAVAN_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+include(CMakePackageConfigHelpers)
+set(CARAVAN_ALL_TARGETS caravan)
+foreach(module ${CARAVAN_MODULES})
+  list(APPEND CARAVAN_ALL_TARGETS caravan_${module})
+endforeach()
+install(TARGETS ${CARAVAN_ALL_TARGETS} caravan_warnings EXPORT caravanTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/caravan DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY data/robots DESTINATION ${CMAKE_INSTALL_DATADIR}/caravan)
+install(EXPORT caravanTargets NAMESPACE caravan:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/caravan)
+configure_package_config_file(cmake/caravanConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/caravanConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/caravan)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/caravanConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/caravanConfig.cmake ${PROJECT_BINARY_DIR}/caravanConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/caravan)

@@ -1,0 +1,8 @@
+find_package(benchmark REQUIRED)
+file(GLOB CARAVAN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(src ${CARAVAN_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE caravan::caravan benchmark::benchmark caravan_warnings)
+  target_compile_definitions(${name} PRIVATE CARAVAN_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+endforeach()

@@ -1,0 +1,132 @@
+#pragma once
+/// Terrain (DESIGN §3): a height map z_g(x, y) with its normal and the tangents used by (9), (10),
+/// forbidden strips (ditches, (11)) and allowed convex regions (half-spaces, after (11)).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "caravan/model/lie.hpp"
+
+namespace caravan {
+
+using Vec2 = Eigen::Vector2d;
+using Mat32 = Eigen::Matrix<double, 3, 2>;
+
+/// Local geometry of the ground under (x, y), with derivatives with respect to (x, y).
+struct TerrainPoint {
+  double z = 0.0;                        ///< z_g(x, y) [m]
+  Vec2 dz = Vec2::Zero();                ///< (dz/dx, dz/dy)
+  Vec3 normal = Vec3::UnitZ();           ///< n_g: unit, pointing up
+  Vec3 t_xz = Vec3::UnitX();             ///< t_g^xz: unit tangent in the xz-plane, +x direction
+  Vec3 t_yz = Vec3::UnitY();             ///< t_g^yz: unit tangent in the yz-plane, +y direction
+  Mat32 dnormal = Mat32::Zero();         ///< d n_g / d(x, y)
+  Mat32 dt_xz = Mat32::Zero();           ///< d t_xz / d(x, y)
+  Mat32 dt_yz = Mat32::Zero();           ///< d t_yz / d(x, y)
+};
+
+/// A 2.5D height map. Implementations must be C1 in (x, y) so that the normals are continuous.
+class HeightMap {
+ public:
+  virtual ~HeightMap() = default;
+  virtual double Height(double x, double y) const = 0;
+  /// Fills height, gradient, normal, tangents and their derivatives at (x, y).
+  virtual void Evaluate(double x, double y, TerrainPoint& out) const = 0;
+  /// "flat", "ramp" or "heightfield".
+  virtual std::string Kind() const = 0;
+};
+
+/// z_g = height.
+class FlatTerrain final : public HeightMap {
+ public:
+  explicit FlatTerrain(double height = 0.0) : height_(height) {}
+  double Height(double, double) const override { return height_; }
+  void Evaluate(double x, double y, TerrainPoint& out) const override;
+  std::string Kind() const override { return "flat"; }
+  double height() const { return height_; }
+
+ private:
+  double height_;
+};
+
+/// The logistic ramp (17): z_g = base + H / (1 + exp(-4 kappa (x - x_g) / H)); slope kappa at x_g.
+class RampTerrain final : public HeightMap {
+ public:
+  RampTerrain(double height_H, double slope_kappa, double center_x_g, double base = 0.0);
+  double Height(double x, double y) const override;
+  void Evaluate(double x, double y, TerrainPoint& out) const override;
+  std::string Kind() const override { return "ramp"; }
+  double H() const { return H_; }
+  double kappa() const { return kappa_; }
+  double x_g() const { return x_g_; }
+  double base() const { return base_; }
+
+ private:
+  double H_, kappa_, x_g_, base_;
+};
+
+/// Heights sampled on a regular grid (row-major, `heights[iy * nx + ix]` at
+/// (origin.x + ix * spacing, origin.y + iy * spacing)), interpolated C1 (bicubic, Catmull-Rom);
+/// outside the grid the border value is held.
+class HeightFieldTerrain final : public HeightMap {
+ public:
+  HeightFieldTerrain(Vec2 origin, double spacing, int nx, int ny, std::vector<double> heights);
+  double Height(double x, double y) const override;
+  void Evaluate(double x, double y, TerrainPoint& out) const override;
+  std::string Kind() const override { return "heightfield"; }
+  const Vec2& origin() const { return origin_; }
+  double spacing() const { return spacing_; }
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  const std::vector<double>& heights() const { return heights_; }
+
+ private:
+  Vec2 origin_;
+  double spacing_;
+  int nx_, ny_;
+  std::vector<double> heights_;
+};
+
+/// A forbidden strip of width d centred on the line a x + b y + c = 0 (paper Fig. 4, (11)).
+struct Ditch {
+  double a = 1.0, b = 0.0, c = 0.0;  ///< line coefficients; (a, b) != 0
+  double width = 0.1;                ///< d_j [m]
+  /// (11): d/2 - |a x + b y + c| / sqrt(a^2 + b^2); > 0 inside the ditch.
+  double Constraint(double x, double y) const;
+  /// Gradient of Constraint with respect to (x, y) (one-sided at the centre line).
+  Vec2 ConstraintGradient(double x, double y) const;
+  bool Contains(double x, double y) const { return Constraint(x, y) > 0.0; }
+};
+
+/// a . p + b <= 0 (p a world point).
+struct HalfSpace {
+  Vec3 a = Vec3::UnitX();
+  double b = 0.0;
+};
+
+/// An allowed region (a stepping stone): the intersection of half-spaces.
+struct ConvexRegion {
+  std::vector<HalfSpace> faces;
+  /// max_j (a_j . p + b_j) / |a_j|: <= 0 inside; the distance to the boundary's supporting plane.
+  double SignedDistance(const Vec3& p) const;
+  /// Gradient of SignedDistance (that of the active face).
+  Vec3 SignedDistanceGradient(const Vec3& p) const;
+  bool Contains(const Vec3& p) const { return SignedDistance(p) <= 0.0; }
+};
+
+/// Everything the controller and the simulator know about the ground.
+struct Terrain {
+  std::shared_ptr<const HeightMap> height = std::make_shared<FlatTerrain>(0.0);
+  std::vector<Ditch> ditches;
+  /// When not empty, a stance foot must be inside at least one region.
+  std::vector<ConvexRegion> allowed_regions;
+
+  bool InsideAnyDitch(double x, double y) const;
+  /// True when there are no regions or p is inside one of them.
+  bool InsideAllowedRegion(const Vec3& p) const;
+  /// Index of the region whose SignedDistance at p is smallest (-1 when there are none).
+  int NearestRegion(const Vec3& p) const;
+};
+
+}  // namespace caravan

@@ -1,0 +1,25 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Header-only helpers (tests/testing/*.hpp): finite differences, counting allocator, fixtures.
+add_library(caravan_testing_base INTERFACE)
+target_include_directories(caravan_testing_base INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(caravan_testing_base INTERFACE GTest::gtest Eigen3::Eigen)
+target_compile_definitions(caravan_testing_base INTERFACE
+  CARAVAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CARAVAN_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# One executable per test file, named after its folder and file: tests/model/dynamics_test.cpp
+# becomes model_dynamics_test.
+file(GLOB_RECURSE CARAVAN_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${CARAVAN_TEST_SOURCES})
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
+  string(REGEX REPLACE "\\.cpp$" "" name ${rel})
+  string(REPLACE "/" "_" name ${name})
+  # A test links only its own module (and what that module needs), so modules build independently.
+  string(REGEX MATCH "^[^/]+" module ${rel})
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE caravan_testing_base caravan_${module} GTest::gtest_main
+                                        caravan_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endforeach()
