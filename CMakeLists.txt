@@ -25,6 +25,11 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(caravan_warnings INTERFACE)
 target_compile_options(caravan_warnings INTERFACE -Wall -Wextra -Wpedantic
                        $<$<BOOL:${CARAVAN_WERROR}>:-Werror>)
+# GCC 12 reports false "may be used uninitialized" inside its own AVX-512 intrinsics when Eigen
+# is inlined with -march=native (GCC bug 105593); the warning stays on everywhere else.
+if(CARAVAN_NATIVE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(caravan_warnings INTERFACE -Wno-maybe-uninitialized)
+endif()
 
 # One static library per concept (src/<module>/*.cpp), so that each module builds and tests on its
 # own; `caravan::caravan` links them all.

@@ -1,9 +1,8 @@
 #pragma once
 /// Single-rigid-body dynamics of the team (paper §III-A): the continuous model (2a)-(3b), the
 /// Lie-group semi-implicit Euler step (4a)-(4d) and its analytic Jacobians.
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "caravan/model/team.hpp"
 
@@ -47,8 +46,7 @@ struct StepJacobians {
 };
 
 /// Computes x_next (as DiscreteStep) and its Jacobians. `jac` must be Resize()d to R.
-void DiscreteStepWithJacobians(const TeamDescription& team, double dt, const TeamState& x,
-                               const TeamInput& u, const TeamContacts& contacts, TeamState& x_next,
-                               StepJacobians& jac);
+void DiscreteStepWithJacobians(const TeamDescription& team, double dt, const TeamState& x, const TeamInput& u,
+                               const TeamContacts& contacts, TeamState& x_next, StepJacobians& jac);
 
 }  // namespace caravan

@@ -14,41 +14,46 @@ inline constexpr int kNumFeet = 4;
 enum class Foot : int { kLF = 0, kRF = 1, kLH = 2, kRH = 3 };
 inline constexpr std::array<const char*, kNumFeet> kFootNames = {"LF", "RF", "LH", "RH"};
 
+/// Eigen vectors are not zeroed by default construction; arrays of them start from this.
+inline std::array<Vec3, kNumFeet> ZeroVec3s() {
+  return {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+}
+
 /// One one-armed quadruped, lumped into a single rigid body (Assumptions 1 and 2).
 struct RobotDescription {
   std::string name = "robot";
-  double mass = 25.2;                                  ///< m^i [kg]
-  Mat3 inertia = Vec3(0.4, 1.0, 1.0).asDiagonal();     ///< I^i, body frame, about the CoM [kg m^2]
-  std::array<Vec3, kNumFeet> hip_B{};                  ///< r_j,f: hips relative to the CoM, body frame [m]
-  double leg_reach = 0.4;                              ///< l_f: hip-to-foot limit of (8a) [m]
-  Vec3 shoulder_B = Vec3(0.2, 0.0, 0.1);               ///< r_j,h: arm base relative to the CoM, body frame
-  double arm_reach = 0.4;                              ///< l_h: shoulder-to-hand limit of (8b) [m]
-  Vec3 hand_offset_B = Vec3(0.25, 0.0, 0.35);          ///< r^_h: default hand position, body frame
-  double nominal_height = 0.42;                        ///< CoM height over flat ground at nominal stance [m]
+  double mass = 25.2;                               ///< m^i [kg]
+  Mat3 inertia = Vec3(0.4, 1.0, 1.0).asDiagonal();  ///< I^i, body frame, about the CoM [kg m^2]
+  std::array<Vec3, kNumFeet> hip_B = ZeroVec3s();   ///< r_j,f: hips relative to the CoM, body frame [m]
+  double leg_reach = 0.4;                           ///< l_f: hip-to-foot limit of (8a) [m]
+  Vec3 shoulder_B = Vec3(0.2, 0.0, 0.1);            ///< r_j,h: arm base relative to the CoM, body frame
+  double arm_reach = 0.4;                           ///< l_h: shoulder-to-hand limit of (8b) [m]
+  Vec3 hand_offset_B = Vec3(0.25, 0.0, 0.35);       ///< r^_h: default hand position, body frame
+  double nominal_height = 0.42;                     ///< CoM height over flat ground at nominal stance [m]
   // Kinematics used only to draw the legs (the controller never sees joints).
-  double hip_offset = 0.0;    ///< lateral hip-to-thigh offset [m]
-  double thigh_length = 0.25; ///< [m]
-  double calf_length = 0.25;  ///< [m]
+  double hip_offset = 0.0;                  ///< lateral hip-to-thigh offset [m]
+  double thigh_length = 0.25;               ///< [m]
+  double calf_length = 0.25;                ///< [m]
   Vec3 body_size = Vec3(0.56, 0.17, 0.19);  ///< trunk box, for drawing [m]
 };
 
 /// Pose of robot i's hand in the payload frame B0 (the hand is rigidly fixed to the payload).
 struct HandAttachment {
-  Vec3 p_B0 = Vec3::Zero();       ///< position in B0 [m]
-  Quat q_B0 = Quat::Identity();   ///< orientation in B0; the robot's reference orientation is q0* q_B0
+  Vec3 p_B0 = Vec3::Zero();      ///< position in B0 [m]
+  Quat q_B0 = Quat::Identity();  ///< orientation in B0; the robot's reference orientation is q0* q_B0
 };
 
 struct PayloadDescription {
-  double mass = 16.0;                                   ///< m^0 [kg]
-  Mat3 inertia = Vec3(1.6, 24.0, 1.6).asDiagonal();     ///< I^0, body frame [kg m^2] (Table I)
-  Vec3 size = Vec3(4.2, 0.15, 0.15);                    ///< box extent, for drawing and reference only [m]
-  std::vector<HandAttachment> handles;                  ///< one per robot, in robot order
+  double mass = 16.0;                                ///< m^0 [kg]
+  Mat3 inertia = Vec3(1.6, 24.0, 1.6).asDiagonal();  ///< I^0, body frame [kg m^2] (Table I)
+  Vec3 size = Vec3(4.2, 0.15, 0.15);                 ///< box extent, for drawing and reference only [m]
+  std::vector<HandAttachment> handles;               ///< one per robot, in robot order
 };
 
 struct TeamDescription {
   PayloadDescription payload;
-  std::vector<RobotDescription> robots;   ///< robots 1..R are robots[0..R-1]
-  Vec3 gravity = Vec3(0.0, 0.0, -9.81);   ///< g [m/s^2], world frame
+  std::vector<RobotDescription> robots;  ///< robots 1..R are robots[0..R-1]
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);  ///< g [m/s^2], world frame
 
   int num_robots() const { return static_cast<int>(robots.size()); }
 };
@@ -60,10 +65,10 @@ std::string ValidateTeam(const TeamDescription& team);
 /// A body's state x^i = [p, q, pdot, Omega]: world-frame position and linear velocity, unit
 /// quaternion body-to-world, angular velocity in the body frame.
 struct BodyState {
-  Vec3 p = Vec3::Zero();        ///< p^i, world [m]
-  Quat q = Quat::Identity();    ///< q^i, body to world
-  Vec3 v = Vec3::Zero();        ///< pdot^i, world [m/s]
-  Vec3 w = Vec3::Zero();        ///< Omega^i, body frame [rad/s]
+  Vec3 p = Vec3::Zero();      ///< p^i, world [m]
+  Quat q = Quat::Identity();  ///< q^i, body to world
+  Vec3 v = Vec3::Zero();      ///< pdot^i, world [m/s]
+  Vec3 w = Vec3::Zero();      ///< Omega^i, body frame [rad/s]
 };
 /// Index 0 the payload, i the robot i.
 using TeamState = std::vector<BodyState>;
@@ -72,10 +77,10 @@ using TeamState = std::vector<BodyState>;
 /// r_f relative to the CoM (both world frame), and the hand wrench f_h, tau_h acting on the robot
 /// (world frame); the payload receives -f_h, -tau_h.
 struct RobotInput {
-  std::array<Vec3, kNumFeet> f_W{};  ///< f_f [N]
-  std::array<Vec3, kNumFeet> r_W{};  ///< r_f [m]
-  Vec3 f_h = Vec3::Zero();           ///< [N]
-  Vec3 tau_h = Vec3::Zero();         ///< [N m]
+  std::array<Vec3, kNumFeet> f_W = ZeroVec3s();  ///< f_f [N]
+  std::array<Vec3, kNumFeet> r_W = ZeroVec3s();  ///< r_f [m]
+  Vec3 f_h = Vec3::Zero();                       ///< [N]
+  Vec3 tau_h = Vec3::Zero();                     ///< [N m]
 };
 /// inputs[i-1] belongs to robot i.
 using TeamInput = std::vector<RobotInput>;
@@ -96,7 +101,7 @@ inline constexpr int kInputHandTorqueIndex = 27;
 /// Team state and input with every body at rest in a nominal standing pose: the payload at
 /// `p0_W`, each robot placed so that its hand sits on its handle with its default offset, feet
 /// under the hips at the ground height `ground_z`, and the hands carrying the payload's weight.
-void NominalStandingState(const TeamDescription& team, const Vec3& p0_W, double ground_z,
-                          TeamState& x, TeamInput& u);
+void NominalStandingState(const TeamDescription& team, const Vec3& p0_W, double ground_z, TeamState& x,
+                          TeamInput& u);
 
 }  // namespace caravan

@@ -14,6 +14,9 @@ namespace caravan {
 using Vec2 = Eigen::Vector2d;
 using Mat32 = Eigen::Matrix<double, 3, 2>;
 
+/// Constructors and Validate() throw std::invalid_argument naming the offending value (these objects
+/// are built from user input); Height() and Evaluate() never allocate.
+
 /// Local geometry of the ground under (x, y), with derivatives with respect to (x, y).
 struct TerrainPoint {
   double z = 0.0;                        ///< z_g(x, y) [m]
@@ -40,7 +43,7 @@ class HeightMap {
 /// z_g = height.
 class FlatTerrain final : public HeightMap {
  public:
-  explicit FlatTerrain(double height = 0.0) : height_(height) {}
+  explicit FlatTerrain(double height = 0.0);
   double Height(double, double) const override { return height_; }
   void Evaluate(double x, double y, TerrainPoint& out) const override;
   std::string Kind() const override { return "flat"; }
@@ -51,6 +54,7 @@ class FlatTerrain final : public HeightMap {
 };
 
 /// The logistic ramp (17): z_g = base + H / (1 + exp(-4 kappa (x - x_g) / H)); slope kappa at x_g.
+/// H > 0; kappa, x_g, base finite. Overflow-free for any finite x.
 class RampTerrain final : public HeightMap {
  public:
   RampTerrain(double height_H, double slope_kappa, double center_x_g, double base = 0.0);
@@ -68,7 +72,9 @@ class RampTerrain final : public HeightMap {
 
 /// Heights sampled on a regular grid (row-major, `heights[iy * nx + ix]` at
 /// (origin.x + ix * spacing, origin.y + iy * spacing)), interpolated C1 (bicubic, Catmull-Rom);
-/// outside the grid the border value is held.
+/// outside the grid the border value is held. The ghost nodes beyond the border mirror the inner
+/// ones, so the slope across the border is zero and holding the border value keeps the map C1.
+/// spacing > 0, nx, ny >= 2, heights.size() == nx * ny, all values finite.
 class HeightFieldTerrain final : public HeightMap {
  public:
   HeightFieldTerrain(Vec2 origin, double spacing, int nx, int ny, std::vector<double> heights);
@@ -97,6 +103,8 @@ struct Ditch {
   /// Gradient of Constraint with respect to (x, y) (one-sided at the centre line).
   Vec2 ConstraintGradient(double x, double y) const;
   bool Contains(double x, double y) const { return Constraint(x, y) > 0.0; }
+  /// Throws std::invalid_argument unless a, b, c are finite, (a, b) != 0 and width > 0.
+  void Validate() const;
 };
 
 /// a . p + b <= 0 (p a world point).
@@ -109,10 +117,13 @@ struct HalfSpace {
 struct ConvexRegion {
   std::vector<HalfSpace> faces;
   /// max_j (a_j . p + b_j) / |a_j|: <= 0 inside; the distance to the boundary's supporting plane.
+  /// -infinity when there are no faces.
   double SignedDistance(const Vec3& p) const;
   /// Gradient of SignedDistance (that of the active face).
   Vec3 SignedDistanceGradient(const Vec3& p) const;
   bool Contains(const Vec3& p) const { return SignedDistance(p) <= 0.0; }
+  /// Throws std::invalid_argument unless there is a face and every a_j != 0 and a_j, b_j are finite.
+  void Validate() const;
 };
 
 /// Everything the controller and the simulator know about the ground.
@@ -127,6 +138,8 @@ struct Terrain {
   bool InsideAllowedRegion(const Vec3& p) const;
   /// Index of the region whose SignedDistance at p is smallest (-1 when there are none).
   int NearestRegion(const Vec3& p) const;
+  /// Validates the height map (not null), every ditch and every region; the message names the index.
+  void Validate() const;
 };
 
 }  // namespace caravan
