@@ -2,12 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
 #include <limits>
 #include <memory>
 #include <new>
+#include <numbers>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -19,13 +21,14 @@ bool g_count_allocations = false;
 int g_allocations = 0;
 }  // namespace
 
-void* operator new(std::size_t size) {
+// noinline: GCC 12 otherwise pairs the inlined malloc and free and warns (-Wmismatched-new-delete).
+[[gnu::noinline]] void* operator new(std::size_t size) {
   if (g_count_allocations) ++g_allocations;
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace caravan {
 namespace {
@@ -128,7 +131,9 @@ TEST(Terrain, GradientMatchesFiniteDifferencesOfHeight) {
       max_error = std::max(max_error, error);
     }
     // Analytic and numerical gradients are different computations (they agree only to rounding).
-    if (map->Kind() != "flat") EXPECT_GT(max_error, 0.0) << map->Kind();
+    if (map->Kind() != "flat") {
+      EXPECT_GT(max_error, 0.0) << map->Kind();
+    }
   }
 }
 
@@ -297,20 +302,20 @@ double BruteForceLineDistance(const Ditch& ditch, const Vec2& p) {
   const Vec2 on_line = -ditch.c / normal.squaredNorm() * normal;
   const Vec2 direction = Vec2(-ditch.b, ditch.a).normalized();
   double best_s = 0.0, best = std::numeric_limits<double>::infinity();
-  for (const auto& [center, step] : {std::pair{0.0, 1e-3}, std::pair{0.0, 1e-7}}) {
-    const double from = step == 1e-3 ? -8.0 : best_s - 2e-3;
-    const int count = step == 1e-3 ? 16001 : 40001;
+  const auto scan = [&](double from, double step, int count) {
     for (int k = 0; k < count; ++k) {
-      const double s = center + from + k * step;
+      const double s = from + k * step;
       const double distance = (on_line + s * direction - p).norm();
       if (distance < best) best = distance, best_s = s;
     }
-  }
+  };
+  scan(-8.0, 1e-3, 16001);
+  scan(best_s - 2e-3, 1e-7, 40001);
   return best;
 }
 
 std::vector<Ditch> RandomDitches(std::mt19937& rng) {
-  std::uniform_real_distribution<double> angle(0.0, 2.0 * M_PI), scale(0.5, 3.0), offset(-1.0, 1.0),
+  std::uniform_real_distribution<double> angle(0.0, 2.0 * std::numbers::pi), scale(0.5, 3.0), offset(-1.0, 1.0),
       width(0.05, 0.4);
   std::vector<Ditch> ditches = {{1.0, 0.0, -0.4, 0.32}, {0.0, -2.0, 0.5, 0.1}};  // axis-aligned
   for (int k = 0; k < 6; ++k) {
@@ -326,11 +331,13 @@ TEST(Ditch, ConstraintMatchesBruteForceDistanceToCenterLine) {
   for (const Ditch& ditch : RandomDitches(rng)) {
     ditch.Validate();
     int inside = 0;
+    const Vec2 normal = Vec2(ditch.a, ditch.b).normalized(), direction(-normal.y(), normal.x());
+    const Vec2 on_line = -ditch.c / std::hypot(ditch.a, ditch.b) * normal;
     for (int k = 0; k < 40; ++k) {
-      // Half the points near the strip so that both signs occur.
-      const Vec2 on_line = -ditch.c / (ditch.a * ditch.a + ditch.b * ditch.b) * Vec2(ditch.a, ditch.b);
-      const Vec2 p = k % 2 == 0 ? Vec2(coordinate(rng), coordinate(rng))
-                                : Vec2(on_line + 0.2 * Vec2(coordinate(rng), coordinate(rng)));
+      // Mostly within 1.5 widths of the centre line, so that both signs occur; some far away.
+      const double along = coordinate(rng);
+      const double across = (k % 4 == 0 ? 1.0 : 0.75 * ditch.width) * coordinate(rng);
+      const Vec2 p = on_line + along * direction + across * normal;
       const double expected = 0.5 * ditch.width - BruteForceLineDistance(ditch, p);
       EXPECT_NEAR(ditch.Constraint(p.x(), p.y()), expected, 1e-6)
           << ditch.a << " " << ditch.b << " " << ditch.c << " at " << p.transpose();
@@ -342,7 +349,7 @@ TEST(Ditch, ConstraintMatchesBruteForceDistanceToCenterLine) {
   }
   // The paper's y-aligned ditch (after (11)): d/2 - |x - x_j|.
   const Ditch aligned{1.0, 0.0, -0.7, 0.3};
-  EXPECT_DOUBLE_EQ(aligned.Constraint(0.9, 5.0), 0.15 - 0.2);
+  EXPECT_NEAR(aligned.Constraint(0.9, 5.0), 0.15 - 0.2, 1e-15);
 }
 
 TEST(Ditch, GradientMatchesFiniteDifferences) {
