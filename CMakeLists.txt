@@ -95,7 +95,7 @@ install(TARGETS ${CARAVAN_ALL_TARGETS} caravan_warnings EXPORT caravanTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/caravan DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY data/robots DESTINATION ${CMAKE_INSTALL_DATADIR}/caravan)
+install(DIRECTORY data/robots data/presets DESTINATION ${CMAKE_INSTALL_DATADIR}/caravan)
 install(EXPORT caravanTargets NAMESPACE caravan:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/caravan)
 configure_package_config_file(cmake/caravanConfig.cmake.in
   ${PROJECT_BINARY_DIR}/caravanConfig.cmake

@@ -243,9 +243,16 @@ double GaitSchedule::NextEvent(Event event, int foot, double time) const {
     const Gait& gait = segment.gait;
     if (gait.duty_factor < 1.0) {
       const double event_phase = EventPhase(gait, foot, touchdown);
-      const double n = std::floor(SegmentPhase(segment, phase_shift_, t) - event_phase) + 1.0;
-      double tau = EventTime(segment, phase_shift_, event_phase, n);
-      if (tau <= t) tau += gait.period;  // rounding of the phase
+      const auto time_of = [&](double n) { return EventTime(segment, phase_shift_, event_phase, n); };
+      // The smallest n with time_of(n) > t; the phase only guesses it, the times decide, so that
+      // an event's time is the same whichever query finds it.
+      double n = std::floor(SegmentPhase(segment, phase_shift_, t) - event_phase) + 1.0;
+      if (time_of(n - 1.0) > t) {
+        n -= 1.0;
+      } else if (time_of(n) <= t) {
+        n += 1.0;
+      }
+      const double tau = time_of(n);
       if (tau < end) return tau;
     }
     if (!has_next) return kInf;
@@ -270,10 +277,17 @@ double GaitSchedule::LastEvent(Event event, int foot, double time) const {
     const Gait& gait = segment.gait;
     if (gait.duty_factor < 1.0) {
       const double event_phase = EventPhase(gait, foot, touchdown);
+      const auto time_of = [&](double n) { return EventTime(segment, phase_shift_, event_phase, n); };
+      const auto before = [&](double tau) { return inclusive ? tau <= t : tau < t; };
+      // The largest n with time_of(n) at or before (before) t, see NextEvent.
       const double x = SegmentPhase(segment, phase_shift_, t) - event_phase;
-      const double n = inclusive ? std::floor(x) : std::ceil(x) - 1.0;
-      double tau = EventTime(segment, phase_shift_, event_phase, n);
-      if (inclusive ? tau > t : tau >= t) tau -= gait.period;  // rounding of the phase
+      double n = inclusive ? std::floor(x) : std::ceil(x) - 1.0;
+      if (before(time_of(n + 1.0))) {
+        n += 1.0;
+      } else if (!before(time_of(n))) {
+        n -= 1.0;
+      }
+      const double tau = time_of(n);
       if (tau > begin) return tau;
     }
     if (s == 0) return -kInf;

@@ -1,0 +1,667 @@
+#include "caravan/gait/gait.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <functional>
+#include <iterator>
+#include <limits>
+#include <new>
+#include <optional>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+// Counting global allocator: proves that the per-step queries allocate nothing. Kept out of line so
+// that GCC does not pair an inlined free() with `new` at call sites (-Wmismatched-new-delete).
+namespace {
+std::atomic<long> num_allocations{0};
+}  // namespace
+
+[[gnu::noinline]] void* operator new(std::size_t size) {
+  num_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace caravan {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kLF = static_cast<int>(Foot::kLF);
+constexpr int kRF = static_cast<int>(Foot::kRF);
+constexpr int kLH = static_cast<int>(Foot::kLH);
+constexpr int kRH = static_cast<int>(Foot::kRH);
+
+std::vector<Gait> Builtins() {
+  std::vector<Gait> gaits;
+  for (const std::string& name : Gait::BuiltinNames()) gaits.push_back(*Gait::FromName(name));
+  return gaits;
+}
+
+std::vector<ContactFlags> FineSamples(const GaitSchedule& schedule, double t0, double dt, int n) {
+  std::vector<ContactFlags> out;
+  schedule.Sample(t0, dt, n, out);
+  return out;
+}
+
+/// Samples of one gait over `cycles` cycles, `per_cycle` samples a cycle, from a random time.
+std::vector<ContactFlags> SampleCycles(const Gait& gait, std::mt19937& rng, int cycles = 200,
+                                       int per_cycle = 997) {
+  std::uniform_real_distribution<double> shift(-3.0, 3.0);
+  std::uniform_real_distribution<double> start(-10.0, 10.0);
+  const GaitSchedule schedule(gait, shift(rng));
+  return FineSamples(schedule, start(rng), gait.period / per_cycle, cycles * per_cycle);
+}
+
+int NumInStance(const ContactFlags& s) {
+  return static_cast<int>(std::count(s.begin(), s.end(), true));
+}
+
+std::string ThrownMessage(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "<no std::invalid_argument thrown>";
+}
+
+// ------------------------------------------------------------------------------------------------
+// Gait value type
+
+TEST(Gait, BuiltinGaitsAreValidAndNamed) {
+  const std::vector<std::string> names = Gait::BuiltinNames();
+  ASSERT_EQ(names.size(), 6u);
+  for (const std::string& name : names) {
+    const std::optional<Gait> gait = Gait::FromName(name);
+    ASSERT_TRUE(gait.has_value()) << name;
+    EXPECT_EQ(gait->name, name);
+    EXPECT_EQ(gait->Validate(), "") << name;
+  }
+  EXPECT_EQ(Gait::Stand().duty_factor, 1.0);
+}
+
+TEST(Gait, FromNameIsCaseInsensitiveAndWalkIsCrawl) {
+  ASSERT_TRUE(Gait::FromName("TROT").has_value());
+  EXPECT_EQ(Gait::FromName("TROT")->phase_offset, Gait::Trot().phase_offset);
+  ASSERT_TRUE(Gait::FromName("Pronk").has_value());
+  EXPECT_EQ(Gait::FromName("Pronk")->name, "pronk");
+  const std::optional<Gait> walk = Gait::FromName("Walk");
+  ASSERT_TRUE(walk.has_value());
+  EXPECT_EQ(walk->name, "crawl");
+  EXPECT_EQ(walk->phase_offset, Gait::Crawl().phase_offset);
+  EXPECT_EQ(walk->duty_factor, Gait::Crawl().duty_factor);
+  EXPECT_FALSE(Gait::FromName("gallop").has_value());
+  EXPECT_FALSE(Gait::FromName("").has_value());
+  EXPECT_FALSE(Gait::FromName("trot ").has_value());
+}
+
+TEST(Gait, InStanceFollowsFracOfPhaseMinusOffset) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> phase(-50.0, 50.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    Gait gait;
+    gait.duty_factor = 0.05 + 0.9 * unit(rng);
+    for (double& o : gait.phase_offset) o = unit(rng);
+    const double p = phase(rng);
+    for (int f = 0; f < kNumFeet; ++f) {
+      double r = std::fmod(p - gait.phase_offset[static_cast<std::size_t>(f)], 1.0);
+      if (r < 0.0) r += 1.0;
+      EXPECT_EQ(gait.InStance(f, p), r < gait.duty_factor) << "phase " << p << " foot " << f;
+    }
+  }
+  // Just before a cycle boundary: duty 1 stays in stance, duty < 1 is at the end of the swing.
+  for (int f = 0; f < kNumFeet; ++f) {
+    EXPECT_TRUE(Gait::Stand().InStance(f, -1e-18));
+    EXPECT_TRUE(Gait::Stand().InStance(f, 1e6 + 0.999999));
+  }
+  EXPECT_FALSE(Gait::Pronk().InStance(kLF, -1e-18));
+  EXPECT_TRUE(Gait::Pronk().InStance(kLF, 0.0));
+  // Stance is the half-open interval [offset, offset + duty) of the phase.
+  const Gait trot = Gait::Trot(0.5, 0.75);
+  EXPECT_TRUE(trot.InStance(kLF, 2.0));
+  EXPECT_TRUE(trot.InStance(kLF, 2.74));
+  EXPECT_FALSE(trot.InStance(kLF, 2.75));
+  EXPECT_TRUE(trot.InStance(kRF, 2.5));
+  EXPECT_FALSE(trot.InStance(kRF, 2.25));
+  EXPECT_FALSE(trot.InStance(kRF, 2.499));
+}
+
+TEST(Gait, ProgressRunsFromZeroAtTheStartOfEachIntervalTowardsOne) {
+  const Gait trot = Gait::Trot(0.5, 0.6);  // LF stance on [0, 0.6), swing on [0.6, 1)
+  EXPECT_DOUBLE_EQ(trot.StanceProgress(kLF, 0.0), 0.0);
+  EXPECT_NEAR(trot.StanceProgress(kLF, 3.3), 0.5, 1e-12);
+  EXPECT_DOUBLE_EQ(trot.SwingProgress(kLF, 0.8), 0.5);
+  EXPECT_DOUBLE_EQ(trot.SwingProgress(kLF, 0.3), 0.0);   // not in swing
+  EXPECT_DOUBLE_EQ(trot.StanceProgress(kLF, 0.8), 0.0);  // not in stance
+  EXPECT_NEAR(trot.SwingProgress(kRF, 0.5 + 0.6 + 0.1), 0.25, 1e-12);  // RF offset 0.5
+  EXPECT_LT(trot.SwingProgress(kLF, -1e-18), 1.0);
+  EXPECT_GT(trot.SwingProgress(kLF, -1e-12), 0.999);
+  EXPECT_LT(Gait::Stand().StanceProgress(kLF, -1e-18), 1.0);
+
+  GaitSchedule schedule(trot, 0.3);
+  schedule.ChangeGait(1.1, Gait::Pace());
+  for (double t = -1.0; t < 3.0; t += 0.0123) {
+    const Gait& gait = schedule.GaitAt(t);
+    for (int f = 0; f < kNumFeet; ++f) {
+      EXPECT_EQ(schedule.StanceProgressAt(f, t), gait.StanceProgress(f, schedule.PhaseAt(t)));
+      EXPECT_EQ(schedule.SwingProgressAt(f, t), gait.SwingProgress(f, schedule.PhaseAt(t)));
+    }
+  }
+}
+
+TEST(Gait, InvalidGaitIsRejectedWithMessageNamingTheField) {
+  struct Case {
+    void (*mutate)(Gait&);
+    const char* field;
+  };
+  const Case cases[] = {
+      {[](Gait& g) { g.period = 0.0; }, "period"},
+      {[](Gait& g) { g.period = -0.5; }, "period"},
+      {[](Gait& g) { g.period = std::numeric_limits<double>::quiet_NaN(); }, "period"},
+      {[](Gait& g) { g.period = kInf; }, "period"},
+      {[](Gait& g) { g.duty_factor = 0.0; }, "duty_factor"},
+      {[](Gait& g) { g.duty_factor = 1.0 + 1e-12; }, "duty_factor"},
+      {[](Gait& g) { g.duty_factor = -0.3; }, "duty_factor"},
+      {[](Gait& g) { g.duty_factor = std::numeric_limits<double>::quiet_NaN(); }, "duty_factor"},
+      {[](Gait& g) { g.phase_offset[0] = -0.01; }, "phase_offset[0]"},
+      {[](Gait& g) { g.phase_offset[2] = 1.0; }, "phase_offset[2] (LH)"},
+      {[](Gait& g) { g.phase_offset[3] = std::numeric_limits<double>::quiet_NaN(); }, "phase_offset[3]"},
+      {[](Gait& g) { g.phase_offset[1] = -kInf; }, "phase_offset[1] (RF)"},
+  };
+  for (const Gait& base : Builtins()) {
+    for (const Case& c : cases) {
+      Gait gait = base;
+      c.mutate(gait);
+      const std::string message = gait.Validate();
+      EXPECT_NE(message.find(c.field), std::string::npos)
+          << base.name << ": expected '" << c.field << "' in '" << message << "'";
+      EXPECT_NE(ThrownMessage([&] { GaitSchedule schedule(gait); }).find(c.field), std::string::npos);
+      GaitSchedule schedule;
+      EXPECT_NE(ThrownMessage([&] { schedule.ChangeGait(1.0, gait); }).find(c.field),
+                std::string::npos);
+      EXPECT_EQ(schedule.segments().size(), 1u);  // the rejected change left no trace
+    }
+  }
+  EXPECT_NE(ThrownMessage([] { GaitSchedule schedule(Gait::Trot(), kInf); }).find("phase_shift"),
+            std::string::npos);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Built-in gait patterns
+
+TEST(GaitPattern, BuiltinStanceFractionEqualsDutyFactor) {
+  std::mt19937 rng(11);
+  constexpr int kCycles = 200;
+  constexpr int kPerCycle = 997;
+  for (const Gait& gait : Builtins()) {
+    const std::vector<ContactFlags> samples = SampleCycles(gait, rng, kCycles, kPerCycle);
+    // Each stance interval's two ends are each resolved to one sample.
+    const double tolerance = (2.0 * (kCycles + 1)) / static_cast<double>(samples.size()) + 1e-12;
+    for (int f = 0; f < kNumFeet; ++f) {
+      const auto in_stance = std::count_if(samples.begin(), samples.end(), [f](const ContactFlags& s) {
+        return s[static_cast<std::size_t>(f)];
+      });
+      const double fraction = static_cast<double>(in_stance) / static_cast<double>(samples.size());
+      EXPECT_NEAR(fraction, gait.duty_factor, tolerance) << gait.name << " foot " << kFootNames[f];
+    }
+  }
+}
+
+TEST(GaitPattern, StandKeepsEveryFootInStanceForever) {
+  std::mt19937 rng(12);
+  for (const ContactFlags& s : SampleCycles(Gait::Stand(), rng, 50, 101)) EXPECT_EQ(NumInStance(s), 4);
+  const GaitSchedule schedule(Gait::Stand(), 0.37);
+  for (int f = 0; f < kNumFeet; ++f) {
+    EXPECT_EQ(schedule.NextLiftoff(f, 3.0), kInf);
+    EXPECT_EQ(schedule.NextTouchdown(f, 3.0), kInf);
+    EXPECT_EQ(schedule.LastLiftoff(f, 3.0), -kInf);
+    EXPECT_EQ(schedule.LastTouchdown(f, 3.0), -kInf);
+  }
+}
+
+TEST(GaitPattern, TrotPairsDiagonalLegs) {
+  std::mt19937 rng(13);
+  bool pairs_differ = false;
+  for (const ContactFlags& s : SampleCycles(Gait::Trot(), rng)) {
+    ASSERT_EQ(s[kLF], s[kRH]);
+    ASSERT_EQ(s[kRF], s[kLH]);
+    pairs_differ = pairs_differ || s[kLF] != s[kRF];
+  }
+  EXPECT_TRUE(pairs_differ);
+}
+
+TEST(GaitPattern, PacePairsLateralLegs) {
+  std::mt19937 rng(14);
+  bool pairs_differ = false;
+  for (const ContactFlags& s : SampleCycles(Gait::Pace(), rng)) {
+    ASSERT_EQ(s[kLF], s[kLH]);
+    ASSERT_EQ(s[kRF], s[kRH]);
+    pairs_differ = pairs_differ || s[kLF] != s[kRF];
+  }
+  EXPECT_TRUE(pairs_differ);
+}
+
+TEST(GaitPattern, BoundPairsFrontAndHindLegs) {
+  std::mt19937 rng(15);
+  bool pairs_differ = false;
+  for (const ContactFlags& s : SampleCycles(Gait::Bound(), rng)) {
+    ASSERT_EQ(s[kLF], s[kRF]);
+    ASSERT_EQ(s[kLH], s[kRH]);
+    pairs_differ = pairs_differ || s[kLF] != s[kLH];
+  }
+  EXPECT_TRUE(pairs_differ);
+}
+
+TEST(GaitPattern, PronkMovesAllLegsTogether) {
+  std::mt19937 rng(16);
+  bool all_swing = false;
+  bool all_stance = false;
+  for (const ContactFlags& s : SampleCycles(Gait::Pronk(), rng)) {
+    const int n = NumInStance(s);
+    ASSERT_TRUE(n == 0 || n == 4);
+    all_swing = all_swing || n == 0;
+    all_stance = all_stance || n == 4;
+  }
+  EXPECT_TRUE(all_swing);
+  EXPECT_TRUE(all_stance);
+}
+
+TEST(GaitPattern, CrawlNeverHasFewerThanThreeLegsInStance) {
+  std::mt19937 rng(17);
+  bool three = false;
+  for (const ContactFlags& s : SampleCycles(Gait::Crawl(), rng)) {
+    ASSERT_GE(NumInStance(s), 3);
+    three = three || NumInStance(s) == 3;
+  }
+  EXPECT_TRUE(three);
+}
+
+TEST(GaitPattern, CrawlLiftsOneLegAtATimeInTheOrderLhLfRhRf) {
+  const GaitSchedule schedule(Gait::Crawl(), 0.123);
+  std::vector<int> order = {kLF, kRF, kLH, kRH};
+  const double t0 = 4.321;
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return schedule.NextLiftoff(a, t0) < schedule.NextLiftoff(b, t0);
+  });
+  const std::vector<int> expected = {kLH, kLF, kRH, kRF};
+  const auto first = std::find(expected.begin(), expected.end(), order[0]) - expected.begin();
+  for (int k = 0; k < kNumFeet; ++k) {
+    EXPECT_EQ(order[static_cast<std::size_t>(k)], expected[static_cast<std::size_t>((first + k) % 4)])
+        << "position " << k;
+  }
+  // Each swing ends before the next leg lifts off.
+  for (int k = 0; k + 1 < kNumFeet; ++k) {
+    const int foot = order[static_cast<std::size_t>(k)];
+    const double liftoff = schedule.NextLiftoff(foot, t0);
+    EXPECT_LT(schedule.NextTouchdown(foot, liftoff),
+              schedule.NextLiftoff(order[static_cast<std::size_t>(k + 1)], t0));
+  }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Schedule: phase, segments, sampling
+
+TEST(GaitSchedule, PhaseRestartsAtEachChangeAndIncludesPhaseShift) {
+  GaitSchedule schedule(Gait::Trot(0.5, 0.6), 0.25);
+  schedule.ChangeGait(2.0, Gait::Crawl(1.2, 0.8));
+  EXPECT_DOUBLE_EQ(schedule.PhaseAt(0.0), 0.25);
+  EXPECT_DOUBLE_EQ(schedule.PhaseAt(1.0), 2.25);
+  EXPECT_DOUBLE_EQ(schedule.PhaseAt(-1.0), -1.75);  // before the first segment: the first one
+  EXPECT_DOUBLE_EQ(schedule.PhaseAt(2.0), 0.25);
+  EXPECT_DOUBLE_EQ(schedule.PhaseAt(2.0 + 1.2 * 3.5), 3.75);
+  EXPECT_EQ(schedule.GaitAt(-5.0).name, "trot");
+  EXPECT_EQ(schedule.GaitAt(1.999).name, "trot");
+  EXPECT_EQ(schedule.GaitAt(2.0).name, "crawl");
+  EXPECT_EQ(schedule.GaitAt(1e9).name, "crawl");
+  EXPECT_DOUBLE_EQ(schedule.phase_shift(), 0.25);
+}
+
+TEST(GaitSchedule, ChangeGaitRejectsTimeEarlierThanLastChange) {
+  GaitSchedule schedule;
+  schedule.ChangeGait(2.0, Gait::Trot());
+  const std::string earlier = ThrownMessage([&] { schedule.ChangeGait(1.5, Gait::Pace()); });
+  EXPECT_NE(earlier.find("time 1.5"), std::string::npos) << earlier;
+  EXPECT_NE(earlier.find("earlier"), std::string::npos) << earlier;
+  const std::string nan = ThrownMessage(
+      [&] { schedule.ChangeGait(std::numeric_limits<double>::quiet_NaN(), Gait::Pace()); });
+  EXPECT_NE(nan.find("time"), std::string::npos) << nan;
+  EXPECT_EQ(schedule.segments().size(), 2u);
+  EXPECT_EQ(schedule.GaitAt(3.0).name, "trot");
+  // The same time as the last change replaces it; later appends.
+  schedule.ChangeGait(2.0, Gait::Pace());
+  schedule.ChangeGait(4.0, Gait::Bound());
+  ASSERT_EQ(schedule.segments().size(), 3u);
+  EXPECT_EQ(schedule.GaitAt(3.0).name, "pace");
+  EXPECT_EQ(schedule.GaitAt(4.0).name, "bound");
+}
+
+TEST(GaitSchedule, SampleEqualsContactsAtEachSampleTime) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int num_differing = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    GaitSchedule schedule(Gait::Trot(0.3 + unit(rng), 0.3 + 0.6 * unit(rng)), 4.0 * unit(rng) - 2.0);
+    schedule.ChangeGait(1.0 + unit(rng), Gait::Crawl());
+    schedule.ChangeGait(3.0 + unit(rng), Gait::Stand());
+    schedule.ChangeGait(4.0 + unit(rng), Gait::Bound());
+    const double t0 = 6.0 * unit(rng) - 1.0;
+    const double dt = 0.01 + 0.05 * unit(rng);
+    const int n = 10 + static_cast<int>(100 * unit(rng));
+    std::vector<ContactFlags> out;
+    schedule.Sample(t0, dt, n, out);
+    ASSERT_EQ(out.size(), static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      EXPECT_EQ(out[static_cast<std::size_t>(k)], schedule.ContactsAt(t0 + k * dt)) << "k " << k;
+      num_differing += out[static_cast<std::size_t>(k)] != out[0];
+    }
+  }
+  EXPECT_GT(num_differing, 0);  // the samples are not all alike
+  // A grid that lands exactly on events: equal flags there need the same sample times.
+  const GaitSchedule schedule(Gait::Trot(0.5, 0.5));
+  for (const double t0 : {-20.0, -3.0, 0.0, 7.0}) {
+    std::vector<ContactFlags> out;
+    schedule.Sample(t0, 0.025, 400, out);
+    for (int k = 0; k < 400; ++k) {
+      EXPECT_EQ(out[static_cast<std::size_t>(k)], schedule.ContactsAt(t0 + k * 0.025)) << "k " << k;
+    }
+  }
+}
+
+TEST(GaitSchedule, SampleDoesNotShrinkALargeEnoughOutput) {
+  const GaitSchedule schedule(Gait::Trot());
+  std::vector<ContactFlags> out(40, ContactFlags{false, true, false, true});
+  schedule.Sample(0.0, 0.01, 15, out);
+  ASSERT_EQ(out.size(), 40u);
+  EXPECT_EQ(out[0], schedule.ContactsAt(0.0));
+  EXPECT_EQ(out[14], schedule.ContactsAt(0.14));
+  EXPECT_EQ(out[15], (ContactFlags{false, true, false, true}));  // past num_samples: untouched
+  std::vector<ContactFlags> small(3);
+  schedule.Sample(0.0, 0.01, 15, small);
+  EXPECT_EQ(small.size(), 15u);
+}
+
+TEST(GaitSchedule, QueriesDoNotAllocate) {
+  GaitSchedule schedule(Gait::Trot(), 0.2);
+  schedule.ChangeGait(1.3, Gait::Stand());
+  schedule.ChangeGait(2.1, Gait::Crawl());
+  schedule.ChangeGait(5.7, Gait::Pronk());
+  std::vector<ContactFlags> out;
+  out.reserve(64);
+  const long before_probe = num_allocations.load();
+  static std::vector<int> probe;  // escapes, so the compiler cannot elide the allocation
+  probe.assign(100, 1);
+  ASSERT_GT(num_allocations.load(), before_probe);  // the counter works
+
+  const long before = num_allocations.load();
+  double sum = 0.0;
+  for (int step = 0; step < 300; ++step) {
+    const double t = -1.0 + 0.033 * step;
+    schedule.Sample(t, 0.033, 15, out);
+    sum += schedule.PhaseAt(t) + schedule.GaitAt(t).period + (schedule.ContactsAt(t)[0] ? 1.0 : 0.0);
+    for (int f = 0; f < kNumFeet; ++f) {
+      sum += std::atan(schedule.NextLiftoff(f, t)) + std::atan(schedule.NextTouchdown(f, t)) +
+             std::atan(schedule.LastLiftoff(f, t)) + std::atan(schedule.LastTouchdown(f, t)) +
+             schedule.StanceProgressAt(f, t) + schedule.SwingProgressAt(f, t);
+    }
+  }
+  EXPECT_EQ(num_allocations.load(), before);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+// ------------------------------------------------------------------------------------------------
+// Liftoff and touchdown events against brute-force sampling
+
+/// A flag change of one foot found between two grid samples: the event is in (lo, hi].
+struct BruteEvent {
+  double lo;
+  double hi;
+  bool touchdown;
+};
+
+std::vector<BruteEvent> BruteForceEvents(const GaitSchedule& schedule, int foot, double t_begin,
+                                         int num_steps, double h) {
+  std::vector<BruteEvent> events;
+  bool previous = schedule.ContactsAt(t_begin)[static_cast<std::size_t>(foot)];
+  for (int i = 1; i <= num_steps; ++i) {
+    const bool current = schedule.ContactsAt(t_begin + i * h)[static_cast<std::size_t>(foot)];
+    if (current != previous) events.push_back({t_begin + (i - 1) * h, t_begin + i * h, current});
+    previous = current;
+  }
+  return events;
+}
+
+/// Checks every event query against flag transitions found by sampling [t_begin, t_end] with step h.
+/// `num_events` receives the number of brute-force events (so callers can insist the check was not
+/// vacuous).
+void ExpectEventsMatchBruteForce(const GaitSchedule& schedule, double t_begin, double t_end,
+                                 double h, const std::string& label, int& num_events) {
+  constexpr double kTol = 1e-9;
+  const int num_steps = static_cast<int>(std::ceil((t_end - t_begin) / h));
+  t_end = t_begin + num_steps * h;
+  num_events = 0;
+  for (int foot = 0; foot < kNumFeet; ++foot) {
+    const std::vector<BruteEvent> all = BruteForceEvents(schedule, foot, t_begin, num_steps, h);
+    num_events += static_cast<int>(all.size());
+    for (const bool touchdown : {false, true}) {
+      const std::string what = label + " foot " + kFootNames[static_cast<std::size_t>(foot)] +
+                               (touchdown ? " touchdown" : " liftoff");
+      std::vector<BruteEvent> brute;
+      std::copy_if(all.begin(), all.end(), std::back_inserter(brute),
+                   [&](const BruteEvent& e) { return e.touchdown == touchdown; });
+      const auto next = [&](double t) {
+        return touchdown ? schedule.NextTouchdown(foot, t) : schedule.NextLiftoff(foot, t);
+      };
+      const auto last = [&](double t) {
+        return touchdown ? schedule.LastTouchdown(foot, t) : schedule.LastLiftoff(foot, t);
+      };
+      // Forward chain of Next* from t_begin visits exactly the brute-force events, in order.
+      std::vector<double> forward;
+      for (double tau = next(t_begin); tau <= t_end; tau = next(tau)) {
+        forward.push_back(tau);
+        ASSERT_LT(forward.size(), brute.size() + 2) << what;
+      }
+      ASSERT_EQ(forward.size(), brute.size()) << what;
+      for (std::size_t j = 0; j < brute.size(); ++j) {
+        EXPECT_GT(forward[j], brute[j].lo - kTol) << what << " #" << j;
+        EXPECT_LE(forward[j], brute[j].hi + kTol) << what << " #" << j;
+      }
+      // Backward chain of Last* from t_end does too.
+      std::vector<double> backward;
+      for (double tau = last(t_end); tau > t_begin; tau = last(std::nextafter(tau, -kInf))) {
+        backward.push_back(tau);
+        ASSERT_LT(backward.size(), brute.size() + 2) << what;
+      }
+      std::reverse(backward.begin(), backward.end());
+      ASSERT_EQ(backward.size(), brute.size()) << what;
+      for (std::size_t j = 0; j < brute.size(); ++j) EXPECT_NEAR(backward[j], forward[j], kTol) << what;
+      // Queries at grid times: Next* is the first event after, Last* the last at or before.
+      for (int i = 0; i <= num_steps; i += 7) {
+        const double q = t_begin + i * h;
+        const auto after = std::find_if(brute.begin(), brute.end(),
+                                        [&](const BruteEvent& e) { return e.lo >= q; });
+        const double tau_next = next(q);
+        if (after == brute.end()) {
+          EXPECT_GT(tau_next, t_end - kTol) << what << " q " << q;
+        } else {
+          EXPECT_GT(tau_next, after->lo - kTol) << what << " q " << q;
+          EXPECT_LE(tau_next, after->hi + kTol) << what << " q " << q;
+        }
+        const auto before = std::find_if(brute.rbegin(), brute.rend(),
+                                         [&](const BruteEvent& e) { return e.hi <= q; });
+        const double tau_last = last(q);
+        if (before == brute.rend()) {
+          EXPECT_LE(tau_last, t_begin + kTol) << what << " q " << q;
+        } else {
+          EXPECT_GT(tau_last, before->lo - kTol) << what << " q " << q;
+          EXPECT_LE(tau_last, before->hi + kTol) << what << " q " << q;
+        }
+      }
+    }
+  }
+}
+
+TEST(GaitEvents, EventsMatchBruteForceFlagTransitionsForEveryBuiltinWithPhaseShift) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> shift(-2.0, 2.0);
+  for (const Gait& gait : Builtins()) {
+    const GaitSchedule schedule(gait, shift(rng));
+    int n = 0;
+    ASSERT_NO_FATAL_FAILURE(ExpectEventsMatchBruteForce(schedule, -2.0, 4.0, 2e-4, gait.name, n));
+    if (gait.duty_factor < 1.0) {
+      EXPECT_GT(n, 20) << gait.name;
+    }
+  }
+}
+
+TEST(GaitEvents, EventsMatchBruteForceAcrossGaitChangesAtArbitraryTimes) {
+  std::mt19937 rng(32);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const std::vector<Gait> builtins = Builtins();
+  const auto random_gait = [&] {
+    Gait gait = builtins[static_cast<std::size_t>(rng() % builtins.size())];
+    if (gait.duty_factor < 1.0) {
+      gait.period = 0.3 + 0.7 * unit(rng);
+      gait.duty_factor = 0.3 + 0.65 * unit(rng);
+    }
+    return gait;
+  };
+  for (int trial = 0; trial < 12; ++trial) {
+    GaitSchedule schedule(random_gait(), 4.0 * unit(rng) - 2.0);
+    double t = 0.0;
+    for (int change = 0; change < 5; ++change) {
+      t += 0.2 + 1.5 * unit(rng);
+      schedule.ChangeGait(t, random_gait());
+    }
+    int n = 0;
+    ASSERT_NO_FATAL_FAILURE(ExpectEventsMatchBruteForce(schedule, -1.0, t + 1.5, 2e-4,
+                                                        "trial " + std::to_string(trial), n));
+    EXPECT_GT(n, 0);
+  }
+}
+
+TEST(GaitEvents, EventQueriesAgreeAtTheEventTimesThemselves) {
+  // Next* is strictly after, Last* at or before: at an event time and one ulp before it, the
+  // queries must find that same event (and only it), however the phase rounds.
+  std::mt19937 rng(33);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int num_checked = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Gait gait = Gait::Trot(0.2 + unit(rng), 0.2 + 0.7 * unit(rng));
+    for (double& o : gait.phase_offset) o = unit(rng);
+    GaitSchedule schedule(gait, 10.0 * unit(rng) - 5.0);
+    const double t_change = 500.0 * unit(rng);
+    schedule.ChangeGait(t_change, Gait::Crawl(0.5 + unit(rng), 0.8));
+    for (const double t_start : {-300.0 * unit(rng), t_change - 3.0, t_change + 700.0 * unit(rng)}) {
+      for (int foot = 0; foot < kNumFeet; ++foot) {
+        double tau = t_start;
+        for (int k = 0; k < 6; ++k) {
+          for (const bool touchdown : {false, true}) {
+            const auto next = [&](double t) {
+              return touchdown ? schedule.NextTouchdown(foot, t) : schedule.NextLiftoff(foot, t);
+            };
+            const auto last = [&](double t) {
+              return touchdown ? schedule.LastTouchdown(foot, t) : schedule.LastLiftoff(foot, t);
+            };
+            const double event = next(tau);
+            ASSERT_GT(event, tau);
+            const double just_before = std::nextafter(event, -kInf);
+            EXPECT_EQ(next(just_before), event) << "trial " << trial;
+            EXPECT_EQ(last(event), event) << "trial " << trial;
+            EXPECT_LT(last(just_before), event) << "trial " << trial;
+            EXPECT_GT(next(event), event) << "trial " << trial;
+            ++num_checked;
+          }
+          tau = schedule.NextLiftoff(foot, tau);
+        }
+      }
+    }
+  }
+  EXPECT_GT(num_checked, 1000);
+}
+
+TEST(GaitEvents, SwingFootTouchesDownAtChangeFromTrotToStand) {
+  // Trot, period 0.5, duty 0.6: LF/RH stance on phases [0, 0.6), RF/LH on [0.5, 1.1).
+  GaitSchedule schedule(Gait::Trot(0.5, 0.6));
+  const double t_change = 1.37;  // phase 2.74: LF, RH in swing; RF, LH in stance
+  schedule.ChangeGait(t_change, Gait::Stand());
+  ASSERT_FALSE(schedule.ContactsAt(t_change - 1e-9)[kLF]);
+  ASSERT_TRUE(schedule.ContactsAt(t_change)[kLF]);
+  for (const int f : {kLF, kRH}) {
+    EXPECT_EQ(schedule.NextTouchdown(f, t_change - 0.05), t_change);
+    EXPECT_EQ(schedule.NextTouchdown(f, t_change), kInf);
+    EXPECT_EQ(schedule.NextLiftoff(f, t_change - 0.05), kInf);
+    EXPECT_EQ(schedule.LastTouchdown(f, t_change), t_change);
+    EXPECT_EQ(schedule.LastTouchdown(f, t_change + 10.0), t_change);
+    EXPECT_NEAR(schedule.LastTouchdown(f, t_change - 1e-9), 1.0, 1e-12);   // phase 2
+    EXPECT_NEAR(schedule.LastLiftoff(f, t_change + 10.0), 1.3, 1e-12);     // phase 2.6
+  }
+  for (const int f : {kRF, kLH}) {  // in stance at the change: it never ends
+    EXPECT_EQ(schedule.NextLiftoff(f, t_change - 0.05), kInf);
+    EXPECT_EQ(schedule.NextTouchdown(f, t_change - 0.05), kInf);
+    EXPECT_NEAR(schedule.LastTouchdown(f, t_change + 10.0), 1.25, 1e-12);  // phase 2.5
+    EXPECT_NEAR(schedule.LastLiftoff(f, t_change + 10.0), 1.05, 1e-12);    // phase 2.1
+  }
+}
+
+TEST(GaitEvents, EventCoincidingWithAGaitChangeIsReportedAtTheChange) {
+  // Exactly representable times and phases, so that the change falls exactly on an event.
+  GaitSchedule to_stand(Gait::Trot(0.5, 0.75));
+  to_stand.ChangeGait(1.0, Gait::Stand());  // LF would touch down at 1.0 (phase 2) anyway
+  ASSERT_FALSE(to_stand.ContactsAt(std::nextafter(1.0, 0.0))[kLF]);
+  EXPECT_EQ(to_stand.NextTouchdown(kLF, 0.9), 1.0);
+  EXPECT_EQ(to_stand.NextTouchdown(kLF, 1.0), kInf);
+  EXPECT_EQ(to_stand.LastTouchdown(kLF, 1.0), 1.0);
+  EXPECT_EQ(to_stand.LastTouchdown(kLF, std::nextafter(1.0, 0.0)), 0.5);
+  EXPECT_EQ(to_stand.NextLiftoff(kLF, 0.9), kInf);
+
+  Gait all_swing_first = Gait::Pronk(0.5, 0.5);
+  all_swing_first.phase_offset = {0.5, 0.5, 0.5, 0.5};  // every foot in swing at phase 0
+  GaitSchedule to_swing(Gait::Trot(0.5, 0.75));
+  to_swing.ChangeGait(1.375, all_swing_first);  // LF would lift off at 1.375 (phase 2.75) anyway
+  ASSERT_TRUE(to_swing.ContactsAt(std::nextafter(1.375, 0.0))[kLF]);
+  ASSERT_FALSE(to_swing.ContactsAt(1.375)[kLF]);
+  EXPECT_EQ(to_swing.NextLiftoff(kLF, 1.2), 1.375);
+  EXPECT_EQ(to_swing.NextLiftoff(kLF, 1.375), 1.875);
+  EXPECT_EQ(to_swing.NextTouchdown(kLF, 1.375), 1.625);
+  EXPECT_EQ(to_swing.LastLiftoff(kLF, 1.375), 1.375);
+  EXPECT_EQ(to_swing.LastLiftoff(kLF, 1.5), 1.375);
+  EXPECT_EQ(to_swing.LastLiftoff(kLF, std::nextafter(1.375, 0.0)), 0.875);
+  // RF (offset 0.5) was in stance since phase 2.5 (1.25): it lifts off at the change too.
+  EXPECT_EQ(to_swing.NextLiftoff(kRF, 1.3), 1.375);
+  EXPECT_EQ(to_swing.LastTouchdown(kRF, 1.5), 1.25);
+  for (const GaitSchedule* schedule : {&to_stand, &to_swing}) {
+    int n = 0;
+    ASSERT_NO_FATAL_FAILURE(ExpectEventsMatchBruteForce(*schedule, -1.0, 3.0, 1e-4, "aligned", n));
+    EXPECT_GT(n, 10);
+  }
+}
+
+TEST(GaitEvents, FeetInSwingLiftOffAtChangeFromStandToTrot) {
+  GaitSchedule schedule(Gait::Stand(), 0.7);
+  schedule.ChangeGait(2.0, Gait::Trot(0.5, 0.6));  // phase 0.7 at the change: LF, RH in swing
+  for (const int f : {kLF, kRH}) {
+    EXPECT_EQ(schedule.NextLiftoff(f, 1.0), 2.0);
+    EXPECT_EQ(schedule.LastLiftoff(f, 2.0), 2.0);
+    EXPECT_EQ(schedule.LastLiftoff(f, std::nextafter(2.0, 0.0)), -kInf);
+    EXPECT_EQ(schedule.LastTouchdown(f, 2.0), -kInf);
+    EXPECT_NEAR(schedule.NextTouchdown(f, 1.0), 2.15, 1e-12);  // phase 1
+    EXPECT_NEAR(schedule.NextLiftoff(f, 2.0), 2.45, 1e-12);    // phase 1.6
+  }
+  for (const int f : {kRF, kLH}) {
+    EXPECT_NEAR(schedule.NextLiftoff(f, 1.0), 2.2, 1e-12);    // phase 1.1
+    EXPECT_NEAR(schedule.NextTouchdown(f, 1.0), 2.4, 1e-12);  // phase 1.5
+    EXPECT_EQ(schedule.LastTouchdown(f, 2.1), -kInf);
+  }
+}
+
+}  // namespace
+}  // namespace caravan
