@@ -1,0 +1,88 @@
+#pragma once
+/// Robot presets built from the shipped URDFs (data/robots) and the preset files (data/presets):
+/// lumped mass, CoM and composite inertia at the nominal stance, hips and leg reach.
+#include <Eigen/Geometry>
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "caravan/model/team.hpp"
+
+namespace caravan {
+
+/// Every link of a URDF tree lumped into one rigid body at a given joint configuration.
+struct UrdfBody {
+  std::string robot_name;
+  std::string root_link;                           ///< the one link that is no joint's child; its frame is R
+  double total_mass = 0.0;                         ///< [kg]
+  Vec3 com_R = Vec3::Zero();                       ///< CoM in the root frame [m]
+  Mat3 inertia = Mat3::Zero();                     ///< composite inertia about the CoM, R axes [kg m^2]
+  std::map<std::string, Eigen::Isometry3d> X_RL;   ///< pose of every link frame L in R
+  std::map<std::string, std::string> parent_link;  ///< link -> parent link (the root has none)
+  std::map<std::string, std::string> joint_child;  ///< joint name -> child link (frame of the joint)
+  std::map<std::string, Vec3> box_size;            ///< links whose first collision is a box [m]
+};
+
+/// Reads a URDF with tinyxml2 and lumps every link's <inertial> at the given joint positions
+/// (revolute/continuous: angle [rad] about the joint axis; prismatic: displacement [m]; fixed
+/// joints are rigid; joints not listed are at zero). Composite inertia by rotating each link's
+/// inertia into R and the parallel-axis theorem. nullopt and a message in `error` when the file
+/// is missing or malformed, the links do not form one tree, a listed joint is unknown or not
+/// movable, or the total mass is not positive.
+std::optional<UrdfBody> LumpUrdf(const std::string& path,
+                                 const std::map<std::string, double>& joint_positions, std::string* error);
+
+/// Mass properties of a URDF's links lumped into one body at a given joint configuration.
+struct UrdfLumped {
+  std::string robot_name;
+  double total_mass = 0.0;      ///< [kg]
+  Vec3 com_T = Vec3::Zero();    ///< CoM in the trunk frame T (the hip joints' parent link) [m]
+  Mat3 inertia = Mat3::Zero();  ///< composite inertia about the CoM, trunk-frame axes [kg m^2]
+  std::array<Vec3, kNumFeet> hip_T = ZeroVec3s();   ///< hip joints (LF RF LH RH) in the trunk frame
+  std::array<Vec3, kNumFeet> foot_T = ZeroVec3s();  ///< feet at the configuration, trunk frame
+  double thigh_length = 0.0;                        ///< thigh joint to calf joint [m]
+  double calf_length = 0.0;                         ///< calf joint to foot [m]
+  double hip_offset = 0.0;                          ///< lateral hip-to-thigh offset [m]
+  Vec3 trunk_box = Vec3::Zero();                    ///< the trunk's collision box (zero when it has none) [m]
+};
+
+/// Reads a quadruped URDF (Unitree naming: FL/FR/RL/RR_{hip,thigh,calf}_joint and *_foot_fixed,
+/// mapped to LF RF LH RH) with tinyxml2 and lumps every link at the given joint angles [rad]:
+/// thigh and calf the same on all legs, the hip mirrored (+hip_angle on the left legs, -hip_angle
+/// on the right ones, so that the stance stays symmetric). The trunk frame T is the frame of the
+/// hip joints' parent link. The foot is the origin of the *_foot_fixed joint (the sphere center).
+/// nullopt and a message in `error` when the file cannot be read or lacks the expected joints.
+std::optional<UrdfLumped> LumpQuadrupedUrdf(const std::string& path, double hip_angle, double thigh_angle,
+                                            double calf_angle, std::string* error);
+
+/// Directory that holds robots/ and presets/: $CARAVAN_DATA_DIR, else the source tree, else the
+/// install prefix.
+std::string DataDirectory();
+
+/// Names of the preset files in DataDirectory()/presets, sorted ("a1", "aliengo", "laikago"; each
+/// a quadruped with a Z1 arm).
+std::vector<std::string> RobotPresetNames();
+
+/// Loads a preset by name (case-insensitive): reads presets/<name>.yaml and the URDFs it names,
+/// lumps quadruped and arm at their nominal poses, applies the file's overrides and validates the
+/// result (positive mass, positive definite inertia, nominal feet within leg_reach of the hips,
+/// hand within arm_reach of the shoulder). Positions are relative to the lumped CoM, trunk axes.
+/// nullopt with a message naming the file and the key otherwise.
+std::optional<RobotDescription> LoadRobotPreset(const std::string& name, std::string* error);
+
+/// A loaded preset together with what went into it (for tests, drawing and reports).
+struct RobotPresetDetails {
+  RobotDescription robot;                           ///< what LoadRobotPreset returns
+  std::string file;                                 ///< the preset file that was read
+  std::array<Vec3, kNumFeet> foot_B = ZeroVec3s();  ///< URDF feet at the nominal stance, rel. CoM, body frame
+  double lumped_mass = 0.0;                         ///< quadruped + arm before overrides [kg]
+  Mat3 lumped_inertia = Mat3::Zero();               ///< about the lumped CoM, before overrides [kg m^2]
+  double arm_stretched_length = 0.0;                ///< shoulder to hand point with the arm straight [m]
+};
+
+/// LoadRobotPreset, keeping the intermediate results.
+std::optional<RobotPresetDetails> LoadRobotPresetDetails(const std::string& name, std::string* error);
+
+}  // namespace caravan

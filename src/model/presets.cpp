@@ -1,0 +1,390 @@
+// Robot presets: data/presets/<name>.yaml names a quadruped URDF, its nominal stance, a Z1-class
+// arm URDF with its mount and nominal pose, and optional overrides; LoadRobotPreset lumps both
+// into the single rigid body of Assumptions 1 and 2.
+#include "caravan/model/presets.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+#include <sstream>
+#include <utility>
+
+namespace caravan {
+namespace {
+
+namespace fs = std::filesystem;
+
+class PresetError {
+ public:
+  explicit PresetError(std::string what) : what_(std::move(what)) {}
+  const std::string& what() const { return what_; }
+
+ private:
+  std::string what_;
+};
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+std::string Join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+// Typed access to one preset file; every error names the file, the line and the dotted key.
+class PresetReader {
+ public:
+  explicit PresetReader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key, const std::string& message) const {
+    std::ostringstream os;
+    os << file_;
+    if (node.IsDefined() && node.Mark().line >= 0) os << ":" << node.Mark().line + 1;
+    os << ": key '" << key << "' " << message;
+    throw PresetError(os.str());
+  }
+
+  // The map at `key`; rejects keys outside `allowed` so that a typo does not pass silently.
+  void CheckKeys(const YAML::Node& map, const std::string& key, const std::set<std::string>& allowed) const {
+    if (!map.IsMap()) Fail(map, key, "must be a map");
+    for (const auto& kv : map) {
+      const auto k = kv.first.as<std::string>();
+      if (!allowed.count(k)) {
+        std::vector<std::string> names(allowed.begin(), allowed.end());
+        Fail(kv.first, key.empty() ? k : key + "." + k,
+             "is not a known key (expected one of: " + Join(names) + ")");
+      }
+    }
+  }
+
+  YAML::Node Required(const YAML::Node& map, const std::string& parent, const std::string& key) const {
+    const YAML::Node node = map[key];
+    if (!node.IsDefined() || node.IsNull()) Fail(map, Dotted(parent, key), "is missing");
+    return node;
+  }
+
+  double Number(const YAML::Node& node, const std::string& key) const {
+    double v = 0.0;
+    if (!node.IsScalar() || !YAML::convert<double>::decode(node, v) || !std::isfinite(v)) {
+      Fail(node, key, "must be a finite number");
+    }
+    return v;
+  }
+
+  double RequiredNumber(const YAML::Node& map, const std::string& parent, const std::string& key) const {
+    return Number(Required(map, parent, key), Dotted(parent, key));
+  }
+
+  std::string RequiredString(const YAML::Node& map, const std::string& parent, const std::string& key) const {
+    const YAML::Node node = Required(map, parent, key);
+    if (!node.IsScalar() || node.Scalar().empty())
+      Fail(node, Dotted(parent, key), "must be a non-empty string");
+    return node.Scalar();
+  }
+
+  std::vector<double> Numbers(const YAML::Node& node, const std::string& key,
+                              const std::vector<size_t>& sizes) const {
+    std::string expected;
+    for (const size_t s : sizes) expected += (expected.empty() ? "" : " or ") + std::to_string(s);
+    if (!node.IsSequence() || std::find(sizes.begin(), sizes.end(), node.size()) == sizes.end()) {
+      Fail(node, key, "must be a list of " + expected + " numbers");
+    }
+    std::vector<double> out;
+    for (size_t i = 0; i < node.size(); ++i)
+      out.push_back(Number(node[i], key + "[" + std::to_string(i) + "]"));
+    return out;
+  }
+
+  Vec3 Vector(const YAML::Node& node, const std::string& key) const {
+    const auto v = Numbers(node, key, {3});
+    return Vec3(v[0], v[1], v[2]);
+  }
+
+  static std::string Dotted(const std::string& parent, const std::string& key) {
+    return parent.empty() ? key : parent + "." + key;
+  }
+
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+// Composite inertia about the common CoM of two bodies (parallel-axis theorem), all in one frame.
+struct MassProperties {
+  double mass = 0.0;
+  Vec3 com = Vec3::Zero();
+  Mat3 inertia = Mat3::Zero();  // about com
+};
+
+MassProperties Combine(const MassProperties& a, const MassProperties& b) {
+  MassProperties out;
+  out.mass = a.mass + b.mass;
+  out.com = (a.mass * a.com + b.mass * b.com) / out.mass;
+  out.inertia.setZero();
+  for (const auto* body : {&a, &b}) {
+    const Vec3 d = body->com - out.com;
+    out.inertia += body->inertia + body->mass * (d.squaredNorm() * Mat3::Identity() - d * d.transpose());
+  }
+  return out;
+}
+
+// Sum of the segment lengths from the shoulder joint down the chain to the hand point: the
+// arm's reach when fully stretched (an upper bound on any shoulder-to-hand distance).
+double StretchedArmLength(const UrdfBody& arm, const std::string& shoulder_link, const std::string& hand_link,
+                          const Vec3& hand_point_R, bool* on_chain) {
+  double length = 0.0;
+  Vec3 below = hand_point_R;
+  std::string link = hand_link;
+  while (true) {
+    const Vec3 here = arm.X_RL.at(link).translation();
+    length += (below - here).norm();
+    if (link == shoulder_link) {
+      *on_chain = true;
+      return length;
+    }
+    const auto it = arm.parent_link.find(link);
+    if (it == arm.parent_link.end()) {
+      *on_chain = false;
+      return length;
+    }
+    below = here;
+    link = it->second;
+  }
+}
+
+std::string CheckInertiaMatrix(const Mat3& inertia) {
+  if (!inertia.allFinite()) return "has a non-finite entry";
+  if ((inertia - inertia.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + inertia.norm())) {
+    return "is not symmetric";
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(inertia);
+  const Vec3 l = eig.eigenvalues();
+  if (l.minCoeff() <= 0.0) return "is not positive definite";
+  // Principal moments of a physical body satisfy the triangle inequality.
+  if (l(0) + l(1) < l(2) * (1.0 - 1e-9)) return "violates the triangle inequality of principal moments";
+  return {};
+}
+
+RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& data_dir) {
+  PresetReader in(file);
+  RobotPresetDetails details;
+  details.file = file;
+  RobotDescription& robot = details.robot;
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file);
+  } catch (const YAML::Exception& e) {
+    throw PresetError(file + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  in.CheckKeys(root, "", {"name", "urdf", "stance", "leg_reach_margin", "arm", "body_size", "overrides"});
+  const auto resolve = [&](const std::string& p) {
+    return fs::path(p).is_absolute() ? p : (fs::path(data_dir) / p).string();
+  };
+
+  robot.name = in.RequiredString(root, "", "name");
+
+  // The quadruped at its nominal stance.
+  const YAML::Node stance = in.Required(root, "", "stance");
+  in.CheckKeys(stance, "stance", {"hip", "thigh", "calf"});
+  const double hip = in.RequiredNumber(stance, "stance", "hip");
+  const double thigh = in.RequiredNumber(stance, "stance", "thigh");
+  const double calf = in.RequiredNumber(stance, "stance", "calf");
+  std::string error;
+  const auto quad = LumpQuadrupedUrdf(resolve(in.RequiredString(root, "", "urdf")), hip, thigh, calf, &error);
+  if (!quad) in.Fail(root["urdf"], "urdf", "is unusable: " + error);
+
+  // The arm at its nominal pose, mounted on the trunk.
+  const YAML::Node arm_node = in.Required(root, "", "arm");
+  in.CheckKeys(
+      arm_node, "arm",
+      {"urdf", "mount_xyz", "mount_rpy", "joints", "shoulder_joint", "hand_link", "hand_point", "reach"});
+  std::map<std::string, double> arm_q;
+  if (const YAML::Node joints = arm_node["joints"]; joints.IsDefined()) {
+    if (!joints.IsMap()) in.Fail(joints, "arm.joints", "must be a map of joint name to angle");
+    for (const auto& kv : joints) {
+      const auto k = kv.first.as<std::string>();
+      arm_q[k] = in.Number(kv.second, "arm.joints." + k);
+    }
+  }
+  const std::string arm_urdf = resolve(in.RequiredString(arm_node, "arm", "urdf"));
+  const auto arm_at_zero = LumpUrdf(arm_urdf, {}, &error);
+  if (!arm_at_zero) in.Fail(arm_node["urdf"], "arm.urdf", "is unusable: " + error);
+  for (const auto& [joint, q] : arm_q) {
+    if (!arm_at_zero->joint_child.count(joint)) {
+      in.Fail(arm_node["joints"][joint], "arm.joints." + joint, "names no joint of " + arm_urdf);
+    }
+  }
+  const auto arm = LumpUrdf(arm_urdf, arm_q, &error);
+  if (!arm) in.Fail(arm_node["joints"], "arm.joints", "is unusable: " + error);
+  Eigen::Isometry3d X_TA = Eigen::Isometry3d::Identity();  // arm root frame A in the trunk frame T
+  X_TA.translation() = in.Vector(in.Required(arm_node, "arm", "mount_xyz"), "arm.mount_xyz");
+  if (const YAML::Node rpy = arm_node["mount_rpy"]; rpy.IsDefined()) {
+    const Vec3 r = in.Vector(rpy, "arm.mount_rpy");
+    X_TA.linear() = (Eigen::AngleAxisd(r.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(r.y(), Vec3::UnitY()) *
+                     Eigen::AngleAxisd(r.x(), Vec3::UnitX()))
+                        .toRotationMatrix();
+  }
+  const std::string shoulder_joint = in.RequiredString(arm_node, "arm", "shoulder_joint");
+  const auto shoulder_it = arm->joint_child.find(shoulder_joint);
+  if (shoulder_it == arm->joint_child.end()) {
+    in.Fail(arm_node["shoulder_joint"], "arm.shoulder_joint", "names no joint of the arm URDF");
+  }
+  const std::string hand_link = in.RequiredString(arm_node, "arm", "hand_link");
+  if (!arm->X_RL.count(hand_link))
+    in.Fail(arm_node["hand_link"], "arm.hand_link", "names no link of the arm URDF");
+  Vec3 hand_point_L = Vec3::Zero();
+  if (const YAML::Node p = arm_node["hand_point"]; p.IsDefined())
+    hand_point_L = in.Vector(p, "arm.hand_point");
+  const Vec3 hand_A = arm->X_RL.at(hand_link) * hand_point_L;
+  const Vec3 shoulder_A = arm->X_RL.at(shoulder_it->second).translation();
+  bool on_chain = false;
+  const double stretched = StretchedArmLength(*arm, shoulder_it->second, hand_link, hand_A, &on_chain);
+  if (!on_chain)
+    in.Fail(arm_node["hand_link"], "arm.hand_link", "is not below arm.shoulder_joint in the arm's chain");
+  robot.arm_reach = in.RequiredNumber(arm_node, "arm", "reach");
+  if (!(robot.arm_reach > 0.0) || robot.arm_reach > stretched) {
+    in.Fail(arm_node["reach"], "arm.reach",
+            "must be positive and at most the stretched arm length " + std::to_string(stretched) + " m");
+  }
+
+  // One body: trunk, legs and arm (Assumption 2), in trunk axes; positions relative to its CoM.
+  const MassProperties quad_mp{quad->total_mass, quad->com_T, quad->inertia};
+  const MassProperties arm_mp{arm->total_mass, X_TA * arm->com_R,
+                              X_TA.linear() * arm->inertia * X_TA.linear().transpose()};
+  const MassProperties lumped = Combine(quad_mp, arm_mp);
+  robot.mass = lumped.mass;
+  robot.inertia = lumped.inertia;
+  details.lumped_mass = lumped.mass;
+  details.lumped_inertia = lumped.inertia;
+  details.arm_stretched_length = stretched;
+  for (int f = 0; f < kNumFeet; ++f) {
+    const auto i = static_cast<size_t>(f);
+    robot.hip_B[i] = quad->hip_T[i] - lumped.com;
+    details.foot_B[i] = quad->foot_T[i] - lumped.com;
+  }
+  robot.shoulder_B = X_TA * shoulder_A - lumped.com;
+  robot.hand_offset_B = X_TA * hand_A - lumped.com;
+  double foot_z = 0.0;
+  for (const auto& p : quad->foot_T) foot_z += p.z() / kNumFeet;
+  robot.nominal_height = lumped.com.z() - foot_z;  // flat ground through the foot centres
+  robot.hip_offset = quad->hip_offset;
+  robot.thigh_length = quad->thigh_length;
+  robot.calf_length = quad->calf_length;
+  const double margin = in.RequiredNumber(root, "", "leg_reach_margin");
+  if (!(margin > 0.0 && margin <= 1.0))
+    in.Fail(root["leg_reach_margin"], "leg_reach_margin", "must be in (0, 1]");
+  robot.leg_reach = margin * (quad->thigh_length + quad->calf_length);
+  robot.body_size = quad->trunk_box;
+  if (const YAML::Node b = root["body_size"]; b.IsDefined()) robot.body_size = in.Vector(b, "body_size");
+  if (!(robot.body_size.minCoeff() > 0.0)) {
+    in.Fail(root, "body_size", "is needed: the URDF's trunk has no collision box");
+  }
+
+  // Values that replace the lumped ones (Laikago: the paper's Table I).
+  if (const YAML::Node o = root["overrides"]; o.IsDefined()) {
+    in.CheckKeys(o, "overrides", {"mass", "inertia", "leg_reach"});
+    if (o["mass"].IsDefined()) robot.mass = in.Number(o["mass"], "overrides.mass");
+    if (o["leg_reach"].IsDefined()) robot.leg_reach = in.Number(o["leg_reach"], "overrides.leg_reach");
+    if (const YAML::Node i = o["inertia"]; i.IsDefined()) {
+      const auto v = in.Numbers(i, "overrides.inertia", {3, 9});
+      if (v.size() == 3) {
+        robot.inertia = Vec3(v[0], v[1], v[2]).asDiagonal();
+      } else {
+        robot.inertia = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(v.data());
+      }
+    }
+  }
+
+  // Validation of the result.
+  const YAML::Node o = root["overrides"];
+  const YAML::Node mass_node = o.IsDefined() && o["mass"].IsDefined() ? o["mass"] : root;
+  if (!(robot.mass > 0.0)) in.Fail(mass_node, "overrides.mass", "must be positive");
+  if (const auto e = CheckInertiaMatrix(robot.inertia); !e.empty()) {
+    const bool overridden = o.IsDefined() && o["inertia"].IsDefined();
+    in.Fail(overridden ? o["inertia"] : root, overridden ? "overrides.inertia" : "urdf",
+            "gives an inertia that " + e);
+  }
+  if (!(robot.leg_reach > 0.0)) in.Fail(root, "leg_reach_margin", "gives a non-positive leg_reach");
+  for (int f = 0; f < kNumFeet; ++f) {
+    const auto i = static_cast<size_t>(f);
+    const double d = (quad->foot_T[i] - quad->hip_T[i]).norm();
+    if (d >= robot.leg_reach) {
+      std::ostringstream os;
+      os << "puts foot " << kFootNames[i] << " " << d << " m from its hip, beyond leg_reach "
+         << robot.leg_reach << " m";
+      in.Fail(stance, "stance", os.str());
+    }
+  }
+  if (!(robot.nominal_height > 0.0)) in.Fail(stance, "stance", "puts the feet above the CoM");
+  if ((robot.hand_offset_B - robot.shoulder_B).norm() > robot.arm_reach) {
+    std::ostringstream os;
+    os << "puts the hand " << (robot.hand_offset_B - robot.shoulder_B).norm()
+       << " m from the shoulder, beyond arm.reach " << robot.arm_reach << " m";
+    in.Fail(arm_node["joints"].IsDefined() ? arm_node["joints"] : arm_node, "arm.joints", os.str());
+  }
+  return details;
+}
+
+}  // namespace
+
+std::string DataDirectory() {
+  if (const char* env = std::getenv("CARAVAN_DATA_DIR"); env != nullptr && *env != '\0') return env;
+  std::error_code ec;
+  if (fs::is_directory(CARAVAN_DATA_DIR, ec)) return CARAVAN_DATA_DIR;
+  return CARAVAN_INSTALL_DATA_DIR;
+}
+
+std::vector<std::string> RobotPresetNames() {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(fs::path(DataDirectory()) / "presets", ec)) {
+    if (entry.is_regular_file(ec) && entry.path().extension() == ".yaml")
+      names.push_back(entry.path().stem().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::optional<RobotDescription> LoadRobotPreset(const std::string& name, std::string* error) {
+  auto details = LoadRobotPresetDetails(name, error);
+  if (!details) return std::nullopt;
+  return std::move(details->robot);
+}
+
+std::optional<RobotPresetDetails> LoadRobotPresetDetails(const std::string& name, std::string* error) {
+  const auto fail = [&](const std::string& message) -> std::optional<RobotPresetDetails> {
+    if (error != nullptr) *error = message;
+    return std::nullopt;
+  };
+  const std::string key = Lower(name);
+  const bool plain = !key.empty() && std::all_of(key.begin(), key.end(), [](unsigned char c) {
+    return std::isalnum(c) || c == '_' || c == '-';
+  });
+  const std::string data_dir = DataDirectory();
+  const fs::path file = fs::path(data_dir) / "presets" / (key + ".yaml");
+  std::error_code ec;
+  if (!plain || !fs::is_regular_file(file, ec)) {
+    return fail("unknown robot preset '" + name + "' (no file " + file.string() +
+                "); available: " + Join(RobotPresetNames()));
+  }
+  try {
+    return LoadPresetFile(file.string(), data_dir);
+  } catch (const PresetError& e) {
+    return fail(e.what());
+  } catch (const YAML::Exception& e) {
+    return fail(file.string() + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+}  // namespace caravan
