@@ -1,0 +1,95 @@
+#pragma once
+/// The controller (paper §IV-A): real-time-iteration SQP on the multiple-shooting problem, warm
+/// started from the previous plan shifted by one step. Setup in the constructor (the only place that
+/// allocates); Step() is allocation-free after the first call.
+#include <array>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "caravan/gait/gait.hpp"
+#include "caravan/model/team.hpp"
+#include "caravan/ocp/problem.hpp"
+#include "caravan/ocp/settings.hpp"
+#include "caravan/sqp/sqp.hpp"
+#include "caravan/terrain/terrain.hpp"
+
+namespace caravan {
+
+struct MpcSettings {
+  OcpSettings ocp;
+  SqpSettings sqp;
+  std::string Validate() const;
+};
+
+/// Where a foot will next touch down in the current plan.
+struct PlannedFoothold {
+  bool valid = false;  ///< false when no touchdown falls inside the horizon
+  double time = std::numeric_limits<double>::quiet_NaN();
+  Vec3 p_W = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+};
+
+/// The plan over the horizon: stages k = 0..N at times t0 + k dt.
+struct MpcPlan {
+  double t0 = 0.0;
+  double dt = 0.0;
+  std::vector<TeamState> x;     ///< [k <= N]
+  std::vector<TeamInput> u;     ///< [k < N]; r_W is the paper's r_f (foot minus CoM, world)
+  std::vector<TeamContacts> contacts;                       ///< [k <= N] s_{k,f}^i
+  std::vector<std::vector<std::array<Vec3, kNumFeet>>> feet_W;  ///< [k][robot-1][foot] stance foothold (or next)
+  std::vector<std::array<PlannedFoothold, kNumFeet>> next_touchdown;  ///< [robot-1][foot]
+  std::vector<BodyState> payload_reference;                 ///< [k <= N] x^0*
+  /// Input of the plan at `time` (zero-order hold on the shooting grid, clamped to the horizon).
+  const TeamInput& InputAt(double time) const;
+};
+
+struct MpcStats {
+  SqpStatus status = SqpStatus::kMaxIterations;
+  int iterations = 0;
+  double cost = 0.0;            ///< cost incl. penalties at the returned plan
+  double merit = 0.0;
+  double step_norm = 0.0;
+  double line_search_alpha = 1.0;
+  std::array<double, kNumConstraintKinds> max_violation{};  ///< largest violation per kind
+  double time_derivatives_ms = 0.0;
+  double time_qp_ms = 0.0;
+  double time_line_search_ms = 0.0;
+  double time_total_ms = 0.0;
+  bool used_previous_plan = false;  ///< true when the step failed and the shifted plan was returned
+};
+
+class MpcProblem;  // the multiple-shooting problem and SQP workspace (ocp/, sqp/)
+
+class Mpc {
+ public:
+  /// `gaits[i-1]` is robot i's schedule. Throws std::invalid_argument on an invalid team or settings.
+  Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, CommandSchedule commands,
+      MpcSettings settings = {});
+  ~Mpc();
+  Mpc(const Mpc&) = delete;
+  Mpc& operator=(const Mpc&) = delete;
+
+  /// One control step at `time` from the measured team state and each robot's measured foot positions
+  /// (world; for stance feet these are p_{-1,f}). Returns the plan; statistics in stats().
+  const MpcPlan& Step(double time, const TeamState& measured,
+                      const std::vector<std::array<Vec3, kNumFeet>>& measured_feet_W);
+  const MpcStats& stats() const { return stats_; }
+  const MpcPlan& plan() const { return plan_; }
+  const TeamDescription& team() const;
+  const Terrain& terrain() const;
+  const MpcSettings& settings() const;
+  /// Writes the QP of the next SQP iteration (at the current iterate) as Matrix Market files.
+  std::string ExportCurrentQp(const std::string& prefix) const;
+  /// The shifted warm start of the last Step, before it was solved (x_0 already measured).
+  const OcpIterate& warm_start() const;
+  /// The QP of the last SQP iteration (for tests, benchmarks and export).
+  const OcpQp& last_qp() const;
+
+ private:
+  std::unique_ptr<MpcProblem> problem_;
+  MpcPlan plan_;
+  MpcStats stats_;
+};
+
+}  // namespace caravan

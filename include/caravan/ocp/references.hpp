@@ -1,0 +1,34 @@
+#pragma once
+/// Reference trajectories (paper §III-C, DESIGN §2): the payload's from integrating the planar
+/// velocity command, lifted onto the terrain; each robot's from (14) as if rigidly attached to the
+/// payload at its default relative pose; reference footholds from the reference hips projected onto
+/// the terrain.
+#include <vector>
+
+#include "caravan/ocp/problem.hpp"
+#include "caravan/ocp/settings.hpp"
+
+namespace caravan {
+
+/// The planar part of the payload reference: position in the ground plane and heading.
+struct PlanarPose {
+  Vec2 xy = Vec2::Zero();
+  double yaw = 0.0;
+};
+
+/// Advances a planar pose by `duration` under the command in force at `time` (heading-frame velocity).
+PlanarPose IntegrateCommand(const PlanarPose& pose, const VelocityCommand& command, double duration);
+
+/// The payload pose for a planar pose: height and tilt from a plane fitted to the terrain under the
+/// robots' default stance positions, so that every robot stands near its nominal height.
+BodyState PayloadPoseOnTerrain(const TeamDescription& team, const Terrain& terrain, const PlanarPose& pose);
+
+/// Fills refs[k] for k = 0..N at times t0 + k dt, starting from `anchor` at t0.
+void ComputeReferences(const TeamDescription& team, const Terrain& terrain, const OcpSettings& settings,
+                       const CommandSchedule& commands, double t0, const PlanarPose& anchor,
+                       std::vector<StageReference>& refs);
+
+/// (14a)-(14c): robot i's reference from the payload's.
+BodyState RobotReference(const TeamDescription& team, int robot, const BodyState& payload_ref);
+
+}  // namespace caravan

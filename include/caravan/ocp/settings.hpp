@@ -1,0 +1,68 @@
+#pragma once
+/// Parameters of the optimal-control problem: Table I of the paper is the default set.
+#include <string>
+#include <vector>
+
+#include "caravan/model/lie.hpp"
+
+namespace caravan {
+
+/// Weights of the cost (12a)-(12d), (13a)-(13b); diagonal matrices given by their diagonals.
+struct CostWeights {
+  Vec3 W_p = Vec3(10.0, 10.0, 42.0);     ///< (12a) position
+  double w_q = 36.0;                     ///< (12b) orientation
+  Vec3 W_pdot = Vec3(1.0, 1.0, 1.0);     ///< (12c) linear velocity
+  Vec3 W_omega = Vec3(1.0, 1.0, 1.0);    ///< (12d) angular velocity
+  Vec3 W_r = Vec3(10.0, 10.0, 10.0);     ///< (13a) footholds
+  Vec3 W_f = Vec3::Constant(1e-8);       ///< (13a), (13b) forces
+  Vec3 W_tau = Vec3::Constant(1e-8);     ///< (13b) hand torques
+  double w0 = 10.0;                      ///< payload priority w^0
+  double wN = 10.0;                      ///< terminal weight w_N
+};
+
+/// The C2 penalty (15) as corrected in DESIGN §2: stiffness K, blend width eps.
+struct PenaltySettings {
+  double K = 42.0;
+  double eps = 1e-4;
+};
+
+/// Which inequality families are enforced (all by default).
+struct ConstraintSwitches {
+  bool leg_reach = true;   ///< (8a)
+  bool arm_reach = true;   ///< (8b)
+  bool unilateral = true;  ///< (9)
+  bool friction = true;    ///< (10)
+  bool ditches = true;     ///< (11)
+  bool regions = true;     ///< convex allowed regions
+};
+
+struct OcpSettings {
+  int horizon = 15;             ///< N
+  double dt = 1.0 / 30.0;       ///< shooting interval [s]
+  double mu = 0.8;              ///< friction coefficient of (10)
+  CostWeights weights;
+  PenaltySettings penalty;
+  ConstraintSwitches constraints;
+  /// Cap on how far the payload reference may run ahead of the measured payload [m]; <= 0: no cap.
+  double reference_leash = 0.3;
+  std::string Validate() const;  ///< empty when valid, else a message naming the field
+};
+
+/// A planar velocity command for the payload, in its heading (yaw) frame: forward, left, yaw rate.
+struct VelocityCommand {
+  double vx = 0.0;        ///< [m/s]
+  double vy = 0.0;        ///< [m/s]
+  double yaw_rate = 0.0;  ///< [rad/s]
+};
+
+/// Commands over time: each holds from its start time to the next one's.
+struct CommandSegment {
+  double start_time = 0.0;
+  VelocityCommand command;
+};
+using CommandSchedule = std::vector<CommandSegment>;
+
+/// The command in force at `time` (zero before the first segment).
+VelocityCommand CommandAt(const CommandSchedule& schedule, double time);
+
+}  // namespace caravan

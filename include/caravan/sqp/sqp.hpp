@@ -1,0 +1,81 @@
+#pragma once
+/// SQP on the multiple-shooting problem (paper §IV-A, DESIGN §4): Gauss-Newton QP model, a QP
+/// back-end, and a backtracking line search on the merit function
+///   cost + penalties + nu * ||dynamics defects||_1.
+#include <array>
+#include <memory>
+#include <string>
+
+#include "caravan/ocp/problem.hpp"
+#include "caravan/qp/ocp_qp.hpp"
+
+namespace caravan {
+
+enum class SqpStatus {
+  kConverged,         ///< step and constraint violation below the tolerances
+  kMaxIterations,     ///< iteration limit reached (the normal outcome of real-time iteration)
+  kLineSearchFailed,  ///< no step decreased the merit function; the iterate is unchanged
+  kQpFailed,          ///< the QP back-end failed even after regularization
+  kNonFinite,         ///< a NaN or Inf appeared in the problem data or the step
+  kInvalidInput,      ///< the measured state or foot positions were not finite
+};
+const char* ToString(SqpStatus status);
+
+struct SqpSettings {
+  int max_iterations = 1;              ///< per MPC step (1 = real-time iteration)
+  int max_iterations_first = 30;       ///< for the very first (cold) solve
+  double step_tolerance = 1e-6;        ///< converged when max |step| is below this ...
+  double constraint_tolerance = 1e-8;  ///< ... and the largest dynamics defect below this
+  double merit_equality_weight = 1e2;  ///< initial nu; raised to 2 |lambda|_inf when needed
+  double armijo = 1e-4;
+  double backtrack = 0.5;
+  int max_backtracks = 10;
+  std::string qp_backend = "riccati";  ///< "riccati" or "sparse_kkt"
+  /// Line search in the real-time iterations after the first solve. Off by default: with a single
+  /// iteration per step, the Gauss-Newton model cannot see penalties that are inactive at the
+  /// linearization point, Armijo backtracking then stalls the plan (measured: alpha ~ 1e-3 on a
+  /// crawl), while full steps are corrected by the next step's linearization. The first (cold) solve
+  /// always uses the line search.
+  bool rti_line_search = false;
+  std::string Validate() const;
+};
+
+struct SqpStats {
+  SqpStatus status = SqpStatus::kMaxIterations;
+  int iterations = 0;
+  double cost = 0.0;
+  double merit = 0.0;
+  double step_norm = 0.0;
+  double alpha = 1.0;
+  QpStatus qp_status = QpStatus::kSuccess;
+  double time_derivatives_ms = 0.0;
+  double time_qp_ms = 0.0;
+  double time_line_search_ms = 0.0;
+};
+
+/// Creates the back-end named in SqpSettings::qp_backend (nullptr for an unknown name).
+std::unique_ptr<OcpQpSolver> MakeQpSolver(const std::string& name);
+
+class SqpSolver {
+ public:
+  /// Allocates the QP, its solution, the trial iterate and the back-end.
+  void Setup(const OcpProblem& problem, const SqpSettings& settings);
+  /// Runs up to `max_iterations` iterations from `it` (x_0 already set to the measured state).
+  /// With `line_search` false every iteration takes the full QP step (classic real-time iteration).
+  SqpStats Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search = true);
+  /// The QP built at the last linearization (for export and tests).
+  const OcpQp& qp() const { return qp_; }
+  OcpQp& qp() { return qp_; }
+  OcpQpSolver& qp_solver() { return *qp_solver_; }
+  const OcpQpSolution& last_step() const { return step_; }
+
+ private:
+  SqpSettings settings_;
+  OcpQp qp_;
+  OcpQpSolution step_;
+  OcpIterate trial_;
+  std::unique_ptr<OcpQpSolver> qp_solver_;
+  double nu_ = 0.0;
+};
+
+}  // namespace caravan

@@ -1,0 +1,254 @@
+#include "caravan/mpc/mpc.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "caravan/ocp/references.hpp"
+#include "caravan/qp/sparse_kkt.hpp"
+
+namespace caravan {
+namespace {
+inline size_t Z(int i) { return static_cast<size_t>(i); }
+using Clock = std::chrono::steady_clock;
+
+bool StateFinite(const TeamState& x) {
+  for (const auto& b : x) {
+    if (!b.p.allFinite() || !b.q.coeffs().allFinite() || !b.v.allFinite() || !b.w.allFinite()) return false;
+    if (std::abs(b.q.norm() - 1.0) > 1e-3) return false;
+  }
+  return true;
+}
+}  // namespace
+
+/// Everything the controller keeps between steps.
+class MpcProblem {
+ public:
+  OcpProblem ocp;
+  SqpSolver sqp;
+  OcpIterate it;       ///< current iterate (the plan)
+  OcpIterate backup;   ///< the shifted warm start, returned when a step fails
+  std::vector<GaitSchedule> gaits;
+  CommandSchedule commands;
+  MpcSettings settings;
+  PlanarPose anchor;   ///< payload reference at the last step time
+  bool initialized = false;
+  double t_prev = 0.0;
+  std::vector<ContactFlags> samples;  ///< scratch for gait sampling
+};
+
+std::string MpcSettings::Validate() const {
+  if (auto e = ocp.Validate(); !e.empty()) return e;
+  return sqp.Validate();
+}
+
+const TeamInput& MpcPlan::InputAt(double time) const {
+  const int N = static_cast<int>(u.size());
+  int k = dt > 0.0 ? static_cast<int>(std::floor((time - t0) / dt + 1e-9)) : 0;
+  k = std::clamp(k, 0, N - 1);
+  return u[Z(k)];
+}
+
+Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, CommandSchedule commands,
+         MpcSettings settings)
+    : problem_(std::make_unique<MpcProblem>()) {
+  if (auto e = ValidateTeam(team); !e.empty()) throw std::invalid_argument(e);
+  if (auto e = settings.Validate(); !e.empty()) throw std::invalid_argument(e);
+  if (static_cast<int>(gaits.size()) != team.num_robots()) {
+    throw std::invalid_argument("one gait schedule per robot is needed (got " + std::to_string(gaits.size()) +
+                                " for " + std::to_string(team.num_robots()) + " robots)");
+  }
+  MpcProblem& p = *problem_;
+  p.gaits = std::move(gaits);
+  p.commands = std::move(commands);
+  p.settings = settings;
+  p.ocp.Setup(team, terrain, settings.ocp);
+  p.sqp.Setup(p.ocp, settings.sqp);
+  p.ocp.AllocateIterate(p.it);
+  p.ocp.AllocateIterate(p.backup);
+  p.samples.resize(Z(settings.ocp.horizon + 2));
+  const int N = settings.ocp.horizon, R = team.num_robots();
+  plan_.x.assign(Z(N + 1), TeamState(Z(R + 1)));
+  plan_.u.assign(Z(N), TeamInput(Z(R)));
+  plan_.contacts.assign(Z(N + 1), TeamContacts(Z(R)));
+  plan_.feet_W.assign(Z(N + 1), std::vector<std::array<Vec3, kNumFeet>>(Z(R)));
+  plan_.next_touchdown.assign(Z(R), {});
+  plan_.payload_reference.assign(Z(N + 1), BodyState{});
+}
+
+Mpc::~Mpc() = default;
+
+const TeamDescription& Mpc::team() const { return problem_->ocp.team(); }
+const Terrain& Mpc::terrain() const { return problem_->ocp.terrain(); }
+const MpcSettings& Mpc::settings() const { return problem_->settings; }
+const OcpIterate& Mpc::warm_start() const { return problem_->backup; }
+const OcpQp& Mpc::last_qp() const { return problem_->sqp.qp(); }
+
+std::string Mpc::ExportCurrentQp(const std::string& prefix) const {
+  MpcProblem& p = *problem_;
+  OcpQp qp;
+  qp.Resize(p.ocp.dims());
+  p.ocp.Linearize(p.it, qp);
+  return ExportQpMatrixMarket(qp, prefix);
+}
+
+namespace {
+
+// Cold start: every stage at the measured state, forces carrying the weights, landings at the
+// reference footholds.
+void ColdStart(MpcProblem& p, const TeamState& measured) {
+  const TeamDescription& team = p.ocp.team();
+  const int N = p.ocp.horizon(), R = team.num_robots();
+  const double g = -team.gravity.z();
+  for (int k = 0; k <= N; ++k) p.it.x[Z(k)] = measured;
+  for (int k = 0; k < N; ++k) {
+    for (int i = 1; i <= R; ++i) {
+      const RobotDescription& robot = team.robots[Z(i - 1)];
+      RobotOcpInput& u = p.it.u[Z(k)][Z(i - 1)];
+      const double share = team.payload.mass * g / R;
+      u.f_h = Vec3(0.0, 0.0, -share);
+      u.tau_h.setZero();
+      const ContactFlags& s = p.ocp.contacts()[Z(k)][Z(i - 1)];
+      int n_stance = 0;
+      for (bool b : s) n_stance += b ? 1 : 0;
+      for (int f = 0; f < kNumFeet; ++f) {
+        u.f_W[Z(f)] = (s[Z(f)] && n_stance > 0) ? Vec3(0, 0, (robot.mass * g + share) / n_stance) : Vec3::Zero();
+        u.land_W[Z(f)] = p.ocp.references()[Z(k + 1)].foothold[Z(i - 1)][Z(f)].head<2>();
+      }
+    }
+  }
+}
+
+// Shift the plan by `shift` stages (the warm start of real-time iteration).
+void Shift(MpcProblem& p, int shift) {
+  const int N = p.ocp.horizon();
+  if (shift <= 0) return;
+  for (int k = 0; k <= N; ++k) {
+    const int src = std::min(k + shift, N);
+    if (src != k) p.it.x[Z(k)] = p.it.x[Z(src)];
+  }
+  for (int k = 0; k < N; ++k) {
+    const int src = std::min(k + shift, N - 1);
+    if (src != k) p.it.u[Z(k)] = p.it.u[Z(src)];
+  }
+}
+
+}  // namespace
+
+const MpcPlan& Mpc::Step(double time, const TeamState& measured,
+                         const std::vector<std::array<Vec3, kNumFeet>>& measured_feet_W) {
+  const auto t_start = Clock::now();
+  MpcProblem& p = *problem_;
+  OcpProblem& ocp = p.ocp;
+  const TeamDescription& team = ocp.team();
+  const OcpSettings& os = p.settings.ocp;
+  const int N = os.horizon, R = team.num_robots();
+  stats_ = MpcStats{};
+
+  bool feet_ok = static_cast<int>(measured_feet_W.size()) == R;
+  for (const auto& feet : measured_feet_W) {
+    for (const auto& f : feet) feet_ok = feet_ok && f.allFinite();
+  }
+  if (static_cast<int>(measured.size()) != R + 1 || !StateFinite(measured) || !feet_ok) {
+    stats_.status = SqpStatus::kInvalidInput;
+    stats_.used_previous_plan = true;
+    return plan_;
+  }
+
+  // Contact schedule s_{k,f} on the MPC grid, and the flags just before stage 0.
+  for (int i = 0; i < R; ++i) {
+    p.gaits[Z(i)].Sample(time - os.dt, os.dt, N + 2, p.samples);
+    ocp.contacts_before()[Z(i)] = p.samples[0];
+    for (int k = 0; k <= N; ++k) ocp.contacts()[Z(k)][Z(i)] = p.samples[Z(k + 1)];
+  }
+
+  // Payload reference: advance the anchor by the command, keep it on a leash to the measurement.
+  const bool first = !p.initialized;
+  if (first) {
+    p.anchor.xy = measured[0].p.head<2>();
+    p.anchor.yaw = Yaw(measured[0].q);
+  } else if (time > p.t_prev) {
+    p.anchor = IntegrateCommand(p.anchor, CommandAt(p.commands, p.t_prev), time - p.t_prev);
+  }
+  if (os.reference_leash > 0.0) {
+    const Vec2 d = p.anchor.xy - measured[0].p.head<2>();
+    if (d.norm() > os.reference_leash) p.anchor.xy = measured[0].p.head<2>() + d.normalized() * os.reference_leash;
+  }
+  ComputeReferences(team, ocp.terrain(), os, p.commands, time, p.anchor, ocp.references());
+
+  // Warm start: the previous plan shifted by the elapsed number of shooting intervals.
+  if (first) {
+    ColdStart(p, measured);
+  } else {
+    Shift(p, static_cast<int>(std::lround((time - p.t_prev) / os.dt)));
+  }
+  // (1b) with the measured quaternions' signs aligned to the warm start (paper §IV-A).
+  for (int b = 0; b <= R; ++b) {
+    BodyState m = measured[Z(b)];
+    if ((QuatToWxyz(p.it.x[0][Z(b)].q) - QuatToWxyz(m.q)).squaredNorm() >
+        (QuatToWxyz(p.it.x[0][Z(b)].q) + QuatToWxyz(m.q)).squaredNorm()) {
+      m.q.coeffs() = -m.q.coeffs();
+    }
+    p.it.x[0][Z(b)] = m;
+  }
+  // p_{-1,f}: the measured feet.
+  for (int i = 0; i < R; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) p.it.feet[0][Z(i)][Z(f)] = measured_feet_W[Z(i)][Z(f)].head<2>();
+  }
+  ocp.RollOutFeet(p.it);
+  p.backup = p.it;  // no allocation: same shapes
+
+  const int iters = first ? p.settings.sqp.max_iterations_first : p.settings.sqp.max_iterations;
+  const SqpStats s = p.sqp.Solve(ocp, p.it, iters, first || p.settings.sqp.rti_line_search);
+  stats_.status = s.status;
+  stats_.iterations = s.iterations;
+  stats_.cost = s.cost;
+  stats_.merit = s.merit;
+  stats_.step_norm = s.step_norm;
+  stats_.line_search_alpha = s.alpha;
+  stats_.time_derivatives_ms = s.time_derivatives_ms;
+  stats_.time_qp_ms = s.time_qp_ms;
+  stats_.time_line_search_ms = s.time_line_search_ms;
+  if (s.status == SqpStatus::kQpFailed || s.status == SqpStatus::kNonFinite) {
+    p.it = p.backup;
+    stats_.used_previous_plan = true;
+  }
+  p.initialized = true;
+  p.t_prev = time;
+
+  // The plan.
+  ocp.Violations(p.it, stats_.max_violation.data());
+  plan_.t0 = time;
+  plan_.dt = os.dt;
+  for (int k = 0; k <= N; ++k) {
+    plan_.x[Z(k)] = p.it.x[Z(k)];
+    plan_.contacts[Z(k)] = ocp.contacts()[Z(k)];
+    plan_.payload_reference[Z(k)] = ocp.references()[Z(k)].x[0];
+    for (int i = 0; i < R; ++i) {
+      for (int f = 0; f < kNumFeet; ++f) plan_.feet_W[Z(k)][Z(i)][Z(f)] = ocp.FootWorld(p.it.feet[Z(k)][Z(i)][Z(f)]);
+    }
+    if (k < N) ocp.PaperInput(p.it, k, plan_.u[Z(k)]);
+  }
+  for (int i = 0; i < R; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) {
+      PlannedFoothold& td = plan_.next_touchdown[Z(i)][Z(f)];
+      td = PlannedFoothold{};
+      for (int k = 0; k < N; ++k) {
+        if (!ocp.contacts()[Z(k)][Z(i)][Z(f)] && ocp.contacts()[Z(k + 1)][Z(i)][Z(f)]) {
+          td.valid = true;
+          td.time = time + (k + 1) * os.dt;
+          td.p_W = plan_.feet_W[Z(k + 1)][Z(i)][Z(f)];
+          break;
+        }
+      }
+      // A swing foot whose touchdown lies beyond the horizon: its planned landing input.
+      if (!td.valid && !ocp.contacts()[Z(N)][Z(i)][Z(f)]) {
+        td.p_W = ocp.FootWorld(p.it.u[Z(N - 1)][Z(i)].land_W[Z(f)]);
+      }
+    }
+  }
+  stats_.time_total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
+  return plan_;
+}
+
+}  // namespace caravan

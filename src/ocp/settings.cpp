@@ -1,0 +1,38 @@
+#include "caravan/ocp/settings.hpp"
+
+#include <cmath>
+
+namespace caravan {
+namespace {
+bool PositiveVec(const Vec3& v) { return v.allFinite() && (v.array() > 0.0).all(); }
+}  // namespace
+
+std::string OcpSettings::Validate() const {
+  if (horizon < 1) return "mpc.horizon must be at least 1";
+  if (!(dt > 0.0) || !std::isfinite(dt)) return "mpc.dt must be positive";
+  if (!(mu > 0.0) || !std::isfinite(mu)) return "mpc.mu must be positive";
+  const auto& w = weights;
+  if (!PositiveVec(w.W_p)) return "mpc.weights.W_p must be positive";
+  if (!(w.w_q > 0.0)) return "mpc.weights.w_q must be positive";
+  if (!PositiveVec(w.W_pdot)) return "mpc.weights.W_pdot must be positive";
+  if (!PositiveVec(w.W_omega)) return "mpc.weights.W_omega must be positive";
+  if (!PositiveVec(w.W_r)) return "mpc.weights.W_r must be positive";
+  if (!PositiveVec(w.W_f)) return "mpc.weights.W_f must be positive";
+  if (!PositiveVec(w.W_tau)) return "mpc.weights.W_tau must be positive";
+  if (!(w.w0 > 0.0)) return "mpc.weights.w0 must be positive";
+  if (!(w.wN > 0.0)) return "mpc.weights.wN must be positive";
+  if (!(penalty.K > 0.0) || !std::isfinite(penalty.K)) return "mpc.penalty.K must be positive";
+  if (!(penalty.eps > 0.0) || !std::isfinite(penalty.eps)) return "mpc.penalty.eps must be positive";
+  if (!std::isfinite(reference_leash)) return "mpc.reference_leash must be finite";
+  return {};
+}
+
+VelocityCommand CommandAt(const CommandSchedule& schedule, double time) {
+  VelocityCommand c;
+  for (const auto& seg : schedule) {
+    if (seg.start_time <= time) c = seg.command;
+  }
+  return c;
+}
+
+}  // namespace caravan
