@@ -102,6 +102,7 @@ void OcpProblem::Setup(const TeamDescription& team, const Terrain& terrain, cons
   u_paper_.assign(Z(R), RobotInput{});
   jac_.Resize(R);
   region_choice_.assign(Z(kNumFeet), -1);
+  rows_scratch_.resize(3, std::max(nx, nu));
 }
 
 void OcpProblem::AllocateIterate(OcpIterate& it) const {
@@ -399,6 +400,16 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
       const BodyState& nxt = it.x[Z(k + 1)][Z(i)];
       b.segment<12>(ox) << pred.p - nxt.p, BoxMinus(pred.q, nxt.q), pred.v - nxt.v, pred.w - nxt.w;
       b.segment<8>(ox + 12).setZero();  // foot states are rolled out exactly
+    }
+    // The orientation defect is Log(q_{k+1}^-1 q_pred): its derivative with respect to a right
+    // perturbation of q_pred is JrInv(defect), which the Jacobians (taken at q_pred) still lack.
+    for (int body = 0; body <= R; ++body) {
+      const int o = body == 0 ? 0 : RobotStateOffset(body);
+      const Mat3 jr_inv = InverseRightJacobianSo3(b.segment<3>(o + kTh));
+      rows_scratch_.leftCols(A.cols()).noalias() = jr_inv * A.middleRows<3>(o + kTh);
+      A.middleRows<3>(o + kTh) = rows_scratch_.leftCols(A.cols());
+      rows_scratch_.leftCols(B.cols()).noalias() = jr_inv * B.middleRows<3>(o + kTh);
+      B.middleRows<3>(o + kTh) = rows_scratch_.leftCols(B.cols());
     }
   }
   return cost;

@@ -118,6 +118,7 @@ class OcpProblem {
   TeamInput u_paper_;
   StepJacobians jac_;
   std::vector<int> region_choice_;  // scratch
+  Eigen::Matrix<double, 3, Eigen::Dynamic> rows_scratch_;  // 3 x max(nx, nu)
 };
 
 inline int RobotStateOffset(int robot) { return kBodyTangentDim + kRobotStateDim * (robot - 1); }
