@@ -1,0 +1,126 @@
+// MPC step benchmarks: the closed loop (a perfect plant stepping the model along the plan) is run
+// to a warm-started trotting state, then one MPC step, and the QP back-ends alone on that QP, are
+// timed for robots x horizon.
+#include <benchmark/benchmark.h>
+
+#include <fstream>
+#include <string>
+
+#include "caravan/model/dynamics.hpp"
+#include "caravan/mpc/mpc.hpp"
+#include "caravan/qp/riccati.hpp"
+#include "caravan/qp/sparse_kkt.hpp"
+
+namespace caravan {
+namespace {
+
+TeamDescription BenchTeam(int robots) {
+  TeamDescription team;
+  for (int i = 0; i < robots; ++i) {
+    RobotDescription r;
+    r.hip_B = {Vec3(0.22, 0.09, 0.0), Vec3(0.22, -0.09, 0.0), Vec3(-0.22, 0.09, 0.0), Vec3(-0.22, -0.09, 0.0)};
+    r.nominal_height = 0.34;
+    r.shoulder_B = Vec3(0.15, 0.0, 0.1);
+    r.hand_offset_B = Vec3(0.2, 0.0, 0.35);
+    team.robots.push_back(r);
+    HandAttachment h;
+    h.p_B0 = Vec3(robots == 1 ? 0.0 : 2.4 * (i / double(robots - 1) - 0.5), 0.0, 0.0);
+    team.payload.handles.push_back(h);
+  }
+  return team;
+}
+
+struct WarmLoop {
+  std::unique_ptr<Mpc> mpc;
+  TeamState x;
+  std::vector<std::array<Vec3, kNumFeet>> feet;
+  double t = 0.0;
+};
+
+WarmLoop MakeWarmLoop(int robots, int horizon) {
+  WarmLoop w;
+  const TeamDescription team = BenchTeam(robots);
+  std::vector<GaitSchedule> gaits;
+  for (int i = 0; i < robots; ++i) gaits.emplace_back(Gait::Trot(), 0.5 * i);
+  MpcSettings settings;
+  settings.ocp.horizon = horizon;
+  w.mpc = std::make_unique<Mpc>(team, Terrain{}, gaits, CommandSchedule{{0.0, {0.3, 0.0, 0.0}}}, settings);
+  TeamInput u;
+  NominalStandingState(team, Vec3(0, 0, 0.69), 0.0, w.x, u);
+  w.feet.assign(static_cast<size_t>(robots), {});
+  for (int i = 0; i < robots; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) w.feet[static_cast<size_t>(i)][static_cast<size_t>(f)] = w.x[static_cast<size_t>(i + 1)].p + u[static_cast<size_t>(i)].r_W[static_cast<size_t>(f)];
+  }
+  TeamState xn(w.x.size());
+  for (int step = 0; step < 60; ++step) {
+    const MpcPlan& plan = w.mpc->Step(w.t, w.x, w.feet);
+    DiscreteStep(team, plan.dt, w.x, plan.u[0], plan.contacts[0], xn);
+    w.x = xn;
+    for (size_t i = 0; i < w.feet.size(); ++i) w.feet[i] = plan.feet_W[1][i];
+    w.t += plan.dt;
+  }
+  return w;
+}
+
+void MpcStep(benchmark::State& state) {
+  const int robots = static_cast<int>(state.range(0)), horizon = static_cast<int>(state.range(1));
+  WarmLoop w = MakeWarmLoop(robots, horizon);
+  double deriv = 0.0, qp = 0.0, ls = 0.0;
+  for (auto _ : state) {
+    w.mpc->Step(w.t, w.x, w.feet);  // same measurement: the warm start is the converging plan
+    deriv += w.mpc->stats().time_derivatives_ms;
+    qp += w.mpc->stats().time_qp_ms;
+    ls += w.mpc->stats().time_line_search_ms;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["derivatives_ms"] = deriv / n;
+  state.counters["qp_ms"] = qp / n;
+  state.counters["line_search_ms"] = ls / n;
+}
+
+template <class Solver>
+void QpOnly(benchmark::State& state) {
+  const int robots = static_cast<int>(state.range(0)), horizon = static_cast<int>(state.range(1));
+  WarmLoop w = MakeWarmLoop(robots, horizon);
+  w.mpc->Step(w.t, w.x, w.feet);
+  const OcpQp& qp = w.mpc->last_qp();
+  Solver solver;
+  solver.Setup(qp.dims);
+  OcpQpSolution sol;
+  sol.Resize(qp.dims);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(solver.Solve(qp, sol));
+  }
+}
+
+void Args(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"robots", "horizon"})->Unit(benchmark::kMillisecond);
+  for (int r : {1, 2, 3, 4}) {
+    for (int n : {15, 20, 30}) b->Args({r, n});
+  }
+}
+
+BENCHMARK(MpcStep)->Apply(Args);
+BENCHMARK(QpOnly<RiccatiSolver>)->Name("QpRiccati")->Apply(Args);
+BENCHMARK(QpOnly<SparseKktSolver>)->Name("QpSparseKkt")->Apply(Args);
+
+}  // namespace
+}  // namespace caravan
+
+int main(int argc, char** argv) {
+  std::string cpu = "unknown";
+  std::ifstream info("/proc/cpuinfo");
+  for (std::string line; std::getline(info, line);) {
+    if (line.rfind("model name", 0) == 0) {
+      cpu = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  benchmark::AddCustomContext("build_type", CARAVAN_BUILD_TYPE);
+  benchmark::AddCustomContext("cpu_model", cpu);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
