@@ -27,35 +27,40 @@ PlanarPose IntegrateCommand(const PlanarPose& pose, const VelocityCommand& c, do
 }
 
 BodyState PayloadPoseOnTerrain(const TeamDescription& team, const Terrain& terrain, const PlanarPose& pose) {
-  // Least-squares plane z = c0 + cx dx + cy dy through the ground under each robot's default stance
-  // (dx, dy in the heading frame, relative to the payload centre). A small ridge keeps the tilt
-  // defined when the robots stand on a line.
+  // Tilt: a least-squares plane z = c0 + cx dx + cy dy through the ground under each robot's CoM
+  // (dx, dy in the heading frame, relative to the payload centre); a small ridge keeps the tilt
+  // defined when the robots stand on a line. Height: the payload centre is placed so that the robots'
+  // reference CoMs stand, on average, at their nominal height above the ground below them. Two
+  // passes: the second fits the robot positions of the tilted pose of the first.
   const int R = team.num_robots();
-  Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
-  Vec3 rhs = Vec3::Zero();
-  double offset = 0.0;
-  const double cyaw = std::cos(pose.yaw), syaw = std::sin(pose.yaw);
-  for (int i = 0; i < R; ++i) {
-    const RobotDescription& robot = team.robots[Z(i)];
-    const HandAttachment& h = team.payload.handles[Z(i)];
-    // Robot CoM relative to the payload centre in the heading frame (level pose).
-    const Vec3 rel = h.p_B0 - h.q_B0 * robot.hand_offset_B;
-    const Vec2 w(pose.xy.x() + cyaw * rel.x() - syaw * rel.y(), pose.xy.y() + syaw * rel.x() + cyaw * rel.y());
-    const double zg = terrain.height->Height(w.x(), w.y());
-    const Vec3 phi(1.0, rel.x(), rel.y());
-    normal += phi * phi.transpose();
-    rhs += phi * zg;
-    offset += robot.nominal_height - rel.z();  // payload centre above the robot's ground point
-  }
-  offset /= R;
-  normal(1, 1) += 1e-6;
-  normal(2, 2) += 1e-6;
-  const Vec3 c = normal.ldlt().solve(rhs);
+  const Quat yaw_q = YawQuat(pose.yaw);
   BodyState b;
-  const double pitch = -std::atan(c.y()), roll = std::atan(c.z());
-  b.q = YawQuat(pose.yaw) * Quat(Eigen::AngleAxisd(pitch, Vec3::UnitY())) *
-        Quat(Eigen::AngleAxisd(roll, Vec3::UnitX()));
-  b.p = Vec3(pose.xy.x(), pose.xy.y(), c.x() + offset / (std::cos(pitch) * std::cos(roll)));
+  b.q = yaw_q;
+  b.p = Vec3(pose.xy.x(), pose.xy.y(), 0.0);
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+    Vec3 rhs = Vec3::Zero();
+    for (int i = 1; i <= R; ++i) {
+      const Vec3 p_W = RobotReference(team, i, b).p;
+      const Vec3 rel = yaw_q.conjugate() * (p_W - b.p);
+      const Vec3 phi(1.0, rel.x(), rel.y());
+      normal += phi * phi.transpose();
+      rhs += phi * terrain.height->Height(p_W.x(), p_W.y());
+    }
+    normal(1, 1) += 1e-6;
+    normal(2, 2) += 1e-6;
+    const Vec3 c = normal.ldlt().solve(rhs);
+    const double pitch = -std::atan(c.y()), roll = std::atan(c.z());
+    b.q = yaw_q * Quat(Eigen::AngleAxisd(pitch, Vec3::UnitY())) * Quat(Eigen::AngleAxisd(roll, Vec3::UnitX()));
+    // Robot heights are affine in the payload height with unit slope: one correction is exact.
+    b.p.z() = 0.0;
+    double correction = 0.0;
+    for (int i = 1; i <= R; ++i) {
+      const Vec3 p_W = RobotReference(team, i, b).p;
+      correction += team.robots[Z(i - 1)].nominal_height - (p_W.z() - terrain.height->Height(p_W.x(), p_W.y()));
+    }
+    b.p.z() = correction / R;
+  }
   return b;
 }
 
