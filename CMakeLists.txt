@@ -74,6 +74,9 @@ foreach(module ${CARAVAN_MODULES})
   target_link_libraries(caravan INTERFACE caravan_${module})
 endforeach()
 
+# The HTML replay: bundles three.js at build time and compiles the page into caravan_io.
+add_subdirectory(viewer)
+
 if(EXISTS ${PROJECT_SOURCE_DIR}/apps/CMakeLists.txt)
   add_subdirectory(apps)
 endif()

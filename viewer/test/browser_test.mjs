@@ -1,0 +1,240 @@
+#!/usr/bin/env node
+// The replay in a real browser (Debian's headless Chromium through playwright-core; no browser is
+// downloaded). For a short push run (a real `caravan run` when the tool is built, else the
+// synthetic fixture) and a 3-robot run: the page loads from file:// with no network and no console
+// errors, the player seeks into the push, the WebGL canvas is not blank, and the scene holds one
+// body per robot. The screenshot is saved for the README.
+//
+//   node browser_test.mjs --write-replay BIN --build-dir B --source-dir S --work DIR
+//                         [--chromium /usr/bin/chromium] [--screenshot OUT.png] [--caravan BIN]
+//                         [--full-push]   (the push scenario at its full length, for the README picture)
+import { after, before, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawnSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+import { chromium } from 'playwright-core';
+import { countColor, decodePng, pixelStats } from './png.mjs';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+
+function parseArgs(argv) {
+  const a = { writeReplay: null, buildDir: null, sourceDir: path.resolve(here, '..', '..'), work: null, chromium: '', screenshot: null, caravan: null, fullPush: false };
+  for (let i = 0; i < argv.length; ++i) {
+    const key = argv[i], value = argv[i + 1];
+    if (key === '--full-push') { a.fullPush = true; continue; }
+    const map = { '--write-replay': 'writeReplay', '--build-dir': 'buildDir', '--source-dir': 'sourceDir', '--work': 'work', '--chromium': 'chromium', '--screenshot': 'screenshot', '--caravan': 'caravan' };
+    if (!(key in map)) throw new Error(`unknown argument ${key}`);
+    a[map[key]] = value;
+    ++i;
+  }
+  a.work ??= path.join(a.buildDir ?? fs.mkdtempSync('/tmp/caravan-viewer-'), 'viewer-browser-test');
+  if (!a.chromium || !fs.existsSync(a.chromium)) a.chromium = ['/usr/bin/chromium', '/usr/bin/chromium-browser'].find((p) => fs.existsSync(p)) ?? '';
+  return a;
+}
+
+const args = parseArgs(process.argv.slice(2));
+
+function run(cmd, argv, opts = {}) {
+  const r = spawnSync(cmd, argv, { encoding: 'utf8', maxBuffer: 64 << 20, ...opts });
+  if (r.error) throw r.error;
+  return r;
+}
+
+// The caravan tool, if it has been built: --caravan, $CARAVAN_BIN, or the usual build locations.
+function findCaravan() {
+  const candidates = [args.caravan, process.env.CARAVAN_BIN];
+  if (args.buildDir) candidates.push(...['apps/caravan', 'caravan', 'bin/caravan'].map((p) => path.join(args.buildDir, p)));
+  return candidates.find((p) => p && fs.existsSync(p) && fs.statSync(p).isFile()) ?? null;
+}
+
+// A real run of a shipped scenario, shortened to `end(yaml)` seconds by rewriting its top-level
+// duration: `caravan run SHORT.yaml --out DIR`. null when the scenario is not there.
+function realRun(caravan, scenarioName, end, out) {
+  const scenario = path.join(args.sourceDir, 'scenarios', `${scenarioName}.yaml`);
+  if (!fs.existsSync(scenario)) return null;
+  let yaml = fs.readFileSync(scenario, 'utf8');
+  const duration = end(yaml)?.toFixed(2);
+  if (duration === undefined) {
+    // the scenario's own length
+  } else if (/^duration:/m.test(yaml)) {
+    yaml = yaml.replace(/^duration:.*$/m, `duration: ${duration}`);
+  } else {
+    yaml += `\nduration: ${duration}\n`;
+  }
+  const short = path.join(args.work, `${scenarioName}_short.yaml`);
+  fs.writeFileSync(short, yaml);
+  fs.rmSync(out, { recursive: true, force: true });
+  const r = run(caravan, ['run', short, '--out', out], { timeout: 480000 });
+  if (!fs.existsSync(path.join(out, 'trajectory.csv'))) {
+    throw new Error(`caravan run ${short} --out ${out} wrote no trajectory.csv (exit ${r.status}):\n${r.stdout}\n${r.stderr}`);
+  }
+  return out;
+}
+
+// The push run ends 0.6 s after the push.
+function afterPush(yaml) {
+  const at = yaml.indexOf('disturbances:');
+  const dist = at >= 0 ? yaml.slice(at) : '';
+  const start = Number((dist.match(/\bat:\s*([0-9.]+)/) ?? [])[1] ?? 3.2);
+  const length = Number((dist.match(/\bduration:\s*([0-9.]+)/) ?? [])[1] ?? 0.8);
+  return start + length + 0.6;
+}
+
+let browser;
+const runs = {};
+
+before(async () => {
+  fs.mkdirSync(args.work, { recursive: true });
+  assert.ok(args.writeReplay && fs.existsSync(args.writeReplay), `--write-replay ${args.writeReplay} not found`);
+  assert.ok(args.chromium && fs.existsSync(args.chromium), 'Chromium not found (scripts/setup installs it)');
+  const fixtures = path.join(args.work, 'fixtures');
+  const gen = run(process.execPath, [path.join(here, 'fixtures', 'make_run.mjs'), fixtures, '--duration', '8']);
+  assert.equal(gen.status, 0, gen.stderr);
+  const caravan = findCaravan();
+  runs.kind = caravan ? `real (${caravan})` : 'synthetic';
+  const pushEnd = args.fullPush ? () => undefined : afterPush;
+  runs.push = (caravan && realRun(caravan, 'push', pushEnd, path.join(args.work, 'push_real'))) || path.join(fixtures, 'push2');
+  runs.team3 = (caravan && realRun(caravan, 'team3', () => 2.0, path.join(args.work, 'team3_real'))) || path.join(fixtures, 'team3');
+  console.log(`# runs: ${runs.kind}: ${runs.push}, ${runs.team3}`);
+  const w = run(args.writeReplay, [runs.push, runs.team3]);
+  assert.equal(w.status, 0, `WriteReplay failed: ${w.stderr}`);
+
+  browser = await chromium.launch({
+    executablePath: args.chromium,
+    headless: true,
+    // Software WebGL (no GPU here) and nothing that phones home.
+    args: ['--no-sandbox', '--disable-gpu', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
+      '--disable-quic', '--no-first-run', '--disable-background-networking', '--disable-component-update',
+      '--disable-sync', '--disable-dev-shm-usage'],
+  });
+});
+
+after(async () => {
+  await browser?.close();
+});
+
+// Opens a replay from disk with every non-file request blocked and recorded.
+async function openReplay(dir) {
+  const context = await browser.newContext({ viewport: { width: 1440, height: 860 }, deviceScaleFactor: 1 });
+  const page = await context.newPage();
+  const problems = [];
+  const network = [];
+  page.on('console', (msg) => { if (msg.type() === 'error') problems.push(`console: ${msg.text()}`); });
+  page.on('pageerror', (err) => problems.push(`page error: ${err.message}`));
+  await context.route('**/*', (route) => {
+    const url = route.request().url();
+    if (url.startsWith('file:')) return route.continue();
+    network.push(url);
+    return route.abort();
+  });
+  const file = path.join(dir, 'replay.html');
+  await page.goto(pathToFileURL(file).href);
+  await page.waitForFunction(() => window.caravanReplay && window.caravanReplay.ready === true, null, { timeout: 60000 });
+  return { context, page, problems, network };
+}
+
+const robotBodies = (page) => page.evaluate(() => {
+  const names = [];
+  window.caravanReplay.scene.traverse((o) => { if (o.isMesh && /^robot\d+$/.test(o.name)) names.push(o.name); });
+  return names.sort();
+});
+
+async function canvasStats(page) {
+  const png = await page.locator('#scene-canvas').screenshot();
+  const img = decodePng(png);
+  return { ...pixelStats(img), img };
+}
+
+test('push replay loads offline, renders the push and holds one body per robot', async () => {
+  const config = JSON.parse(fs.readFileSync(path.join(runs.push, 'config.json'), 'utf8'));
+  const push = (config.disturbances ?? [])[0];
+  assert.ok(push, 'the push run has a disturbance in config.json');
+  const { context, page, problems, network } = await openReplay(runs.push);
+  try {
+    const state = await page.evaluate(() => ({ robots: window.caravanReplay.robotCount, t0: window.caravanReplay.t0, t1: window.caravanReplay.t1 }));
+    assert.equal(state.robots, config.robots.length);
+    const start = Number(push.at ?? push.start ?? push.start_time);
+    assert.ok(state.t1 > start, `the push run ended at ${state.t1} s, before the push at ${start} s`);
+    const tPush = Math.min(state.t1, start + Math.min(0.3, Number(push.duration) / 2));
+    await page.evaluate((t) => window.caravanReplay.seek(t), tPush);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    assert.ok(Math.abs((await page.evaluate(() => window.caravanReplay.time)) - tPush) < 1e-9);
+
+    const stats = await canvasStats(page);
+    console.log(`# canvas ${stats.img.width}x${stats.img.height}: luminance variance ${stats.variance.toFixed(1)}, ${stats.colors} colours`);
+    assert.ok(stats.variance > 100, `the 3D canvas looks blank (variance ${stats.variance})`);
+    assert.ok(stats.colors > 50, `the 3D canvas has only ${stats.colors} colours`);
+    // The disturbance arrow (magenta) is on screen during the push.
+    const magenta = countColor(stats.img, [230, 0, 126], 60);
+    assert.ok(magenta > 30, `no disturbance arrow visible (${magenta} magenta pixels)`);
+
+    assert.deepEqual(await robotBodies(page), config.robots.map((_, i) => `robot${i + 1}`).sort());
+    const status = await page.locator('#status').textContent();
+    assert.match(status, new RegExp(`push on ${push.body}`), `status line: ${status}`);
+
+    // The player runs and pauses; the keyboard toggles it.
+    await page.evaluate(() => window.caravanReplay.seek(window.caravanReplay.t0));
+    await page.keyboard.press('Space');
+    await page.waitForFunction(() => window.caravanReplay.time > window.caravanReplay.t0 + 0.2, null, { timeout: 20000 });
+    await page.keyboard.press('Space');
+    assert.equal(await page.evaluate(() => window.caravanReplay.playing), false);
+    await page.keyboard.press('+');
+    assert.equal(await page.evaluate(() => window.caravanReplay.speed), 2);
+
+    // The picture for the README: the push in action (just before a failure, if the run failed).
+    const summaryFile = path.join(runs.push, 'summary.json');
+    const summary = fs.existsSync(summaryFile) ? JSON.parse(fs.readFileSync(summaryFile, 'utf8')) : {};
+    const failureTime = Number(summary.failure?.time ?? Infinity);
+    const tShot = Math.max(start, Math.min(tPush, failureTime - 0.02));
+    await page.evaluate((t) => { window.caravanReplay.setSpeed(1); window.caravanReplay.seek(t); }, tShot);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    if (args.screenshot) {
+      fs.mkdirSync(path.dirname(path.resolve(args.screenshot)), { recursive: true });
+      await page.screenshot({ path: args.screenshot });
+      console.log(`# screenshot: ${args.screenshot}`);
+    }
+    assert.deepEqual(network, [], 'the page asked for the network');
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+test('3-robot replay shows three robots', async () => {
+  const { context, page, problems, network } = await openReplay(runs.team3);
+  try {
+    assert.equal(await page.evaluate(() => window.caravanReplay.robotCount), 3);
+    assert.deepEqual(await robotBodies(page), ['robot1', 'robot2', 'robot3']);
+    await page.evaluate(() => window.caravanReplay.seek((window.caravanReplay.t0 + window.caravanReplay.t1) / 2));
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(r)));
+    const stats = await canvasStats(page);
+    assert.ok(stats.variance > 100, `the 3D canvas looks blank (variance ${stats.variance})`);
+    assert.deepEqual(network, []);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+test('a failed run shows its failure from the failure time on', async () => {
+  const failed = [runs.push, runs.team3, path.join(args.work, 'fixtures', 'team3')].find((dir) => {
+    const f = path.join(dir, 'summary.json');
+    return fs.existsSync(f) && JSON.parse(fs.readFileSync(f, 'utf8')).failure;
+  });
+  const summary = JSON.parse(fs.readFileSync(path.join(failed, 'summary.json'), 'utf8'));
+  if (!fs.existsSync(path.join(failed, 'replay.html'))) assert.equal(run(args.writeReplay, [failed]).status, 0);
+  const { context, page, problems } = await openReplay(failed);
+  try {
+    const failure = page.locator('#failure');
+    await page.evaluate((t) => window.caravanReplay.seek(t - 0.05), summary.failure.time);
+    assert.equal(await failure.isVisible(), false);
+    await page.evaluate((t) => window.caravanReplay.seek(t), summary.failure.time);
+    assert.equal(await failure.isVisible(), true);
+    assert.match(await failure.textContent(), /^FAILED at /);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
