@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <random>
 
 #include "caravan/ocp/references.hpp"
@@ -118,20 +119,24 @@ TEST(OcpProblem, QpGradientMatchesFiniteDifferencesOfTheCost) {
     }
     return fx.ocp.Cost(trial);
   };
-  const double h = 1e-6;
+  const double h = 1e-5;
+  // Central differences of a cost of size |J| carry a rounding error near eps |J| / h; the
+  // tolerance is that bound plus a relative 1e-6 for truncation (the terms are C2, h^2 ~ 1e-10).
+  const double rounding = 4.0 * std::numeric_limits<double>::epsilon() * std::abs(fx.ocp.Cost(fx.it)) / h;
+  auto tol = [&](double an) { return rounding + 1e-6 * std::max(1.0, std::abs(an)); };
   double worst = 0.0;
   for (int k = 1; k <= N; ++k) {
     for (int j = 0; j < fx.qp.dims.nx[static_cast<size_t>(k)]; ++j) {
       const double fd = (cost_along(k, false, j, h) - cost_along(k, false, j, -h)) / (2 * h);
       const double an = fx.qp.q[static_cast<size_t>(k)][j];
       worst = std::max(worst, std::abs(fd - an) / std::max(1.0, std::abs(an)));
-      EXPECT_NEAR(an, fd, 1e-4 * std::max(1.0, std::abs(an))) << "q stage " << k << " index " << j;
+      EXPECT_NEAR(an, fd, tol(an)) << "q stage " << k << " index " << j;
     }
     if (k == N) break;
     for (int j = 0; j < fx.qp.dims.nu[static_cast<size_t>(k)]; ++j) {
       const double fd = (cost_along(k, true, j, h) - cost_along(k, true, j, -h)) / (2 * h);
       const double an = fx.qp.r[static_cast<size_t>(k)][j];
-      EXPECT_NEAR(an, fd, 1e-4 * std::max(1.0, std::abs(an))) << "r stage " << k << " index " << j;
+      EXPECT_NEAR(an, fd, tol(an)) << "r stage " << k << " index " << j;
     }
   }
 }
