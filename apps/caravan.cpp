@@ -1,0 +1,192 @@
+// The command-line tool: parse arguments, load, run, write. No algorithm code lives here.
+//
+//   caravan run [SCENARIO.yaml | config.json] [--out DIR]   closed-loop run into a run folder
+//   caravan replay RUN_DIR                                   (re)writes the run's HTML replay
+//
+// Exit codes: 0 completed, 1 failed run (or replay error), 2 bad input, 130 interrupted (SIGINT).
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "caravan/io/replay.hpp"
+#include "caravan/io/run_writer.hpp"
+#include "caravan/io/scenario.hpp"
+#include "caravan/sim/closed_loop.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kExitCompleted = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitInterrupted = 130;
+
+volatile std::sig_atomic_t g_stop = 0;
+
+extern "C" void OnSigint(int) {
+  g_stop = 1;
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
+
+// Forwards to the run writer and shows progress: a bar on a terminal, plain lines otherwise.
+class CliObserver final : public caravan::RunObserver {
+ public:
+  CliObserver(caravan::RunWriter& writer, double duration)
+      : writer_(writer), duration_(duration), tty_(isatty(STDERR_FILENO) == 1), start_(Clock::now()) {}
+
+  void OnMpcStep(const caravan::MpcStepView& view) override { writer_.OnMpcStep(view); }
+
+  void OnPlantStep(const caravan::PlantStepView& view) override {
+    writer_.OnPlantStep(view);
+    const double t = view.plant.time();
+    if (tty_) {
+      const auto now = Clock::now();
+      if (now - last_draw_ < std::chrono::milliseconds(100) && t < duration_) return;
+      last_draw_ = now;
+      Draw(t);
+    } else if (t >= next_line_ - 1e-9) {
+      std::fprintf(stderr, "caravan: t = %.1f s of %.1f s\n", t, duration_);
+      next_line_ += 1.0;
+    }
+  }
+
+  bool StopRequested() override { return g_stop != 0; }
+
+  void Done() {
+    if (tty_) std::fputc('\n', stderr);
+  }
+
+ private:
+  void Draw(double t) {
+    constexpr int kWidth = 40;
+    const double frac = duration_ > 0.0 ? std::min(t / duration_, 1.0) : 1.0;
+    const int filled = static_cast<int>(frac * kWidth);
+    char bar[kWidth + 1];
+    for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
+    bar[kWidth] = '\0';
+    const double wall = std::chrono::duration<double>(Clock::now() - start_).count();
+    std::fprintf(stderr, "\r[%s] %5.1f%%  t = %6.2f / %.2f s  (%.2fx real time)", bar, 100.0 * frac, t, duration_,
+                 wall > 0.0 ? t / wall : 0.0);
+    std::fflush(stderr);
+  }
+
+  caravan::RunWriter& writer_;
+  double duration_;
+  bool tty_;
+  Clock::time_point start_;
+  Clock::time_point last_draw_{};
+  double next_line_ = 0.0;
+};
+
+int Run(const std::string& scenario_path, const std::string& out_dir) {
+  caravan::Scenario scenario;
+  // Everything is loaded and checked before the run folder exists.
+  try {
+    scenario = scenario_path.empty() ? caravan::DefaultScenario() : caravan::LoadScenarioFile(scenario_path);
+  } catch (const caravan::ScenarioError& e) {
+    std::cerr << "caravan: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  std::unique_ptr<caravan::ClosedLoop> loop;
+  try {
+    loop = std::make_unique<caravan::ClosedLoop>(scenario.config);
+  } catch (const std::exception& e) {
+    std::cerr << "caravan: " << scenario.source << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+
+  const std::string dir = out_dir.empty() ? caravan::DefaultRunDirectory(scenario.name) : out_dir;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    std::cerr << "caravan: cannot create the run folder " << dir << (ec ? ": " + ec.message() : "") << "\n";
+    return kExitBadInput;
+  }
+
+  std::signal(SIGINT, OnSigint);
+  caravan::RunSummary summary;
+  try {
+    caravan::RunWriter writer(dir, scenario);
+    std::cerr << "caravan: running " << scenario.name << " (" << scenario.source << ") for " << scenario.config.duration
+              << " s into " << dir << "\n";
+    CliObserver observer(writer, scenario.config.duration);
+    summary = loop->Run(&observer);
+    observer.Done();
+    writer.Finish(summary);
+  } catch (const std::exception& e) {
+    std::cerr << "\ncaravan: " << e.what() << "\n";
+    return kExitFailed;
+  }
+  std::signal(SIGINT, SIG_DFL);
+
+  std::printf("%s: %s after %.3f s simulated (%.2fx real time, MPC median %.2f ms, p99 %.2f ms)\n",
+              scenario.name.c_str(), caravan::ToString(summary.outcome), summary.simulated_time,
+              summary.real_time_factor, summary.solve_ms_median, summary.solve_ms_p99);
+  if (summary.failure) std::printf("failure: %s\n", caravan::Describe(*summary.failure).c_str());
+  std::printf("payload: max horizontal error %.3f m, max displacement %.3f m\n", summary.position_error_max,
+              summary.payload_max_displacement);
+  std::printf("run folder: %s\n", dir.c_str());
+  const std::string replay_error = caravan::WriteReplay(dir);
+  if (replay_error.empty()) {
+    std::printf("replay: %s\n", (fs::path(dir) / "replay.html").string().c_str());
+  } else {
+    std::fprintf(stderr, "caravan: replay not written: %s\n", replay_error.c_str());
+  }
+  std::fflush(stdout);
+  switch (summary.outcome) {
+    case caravan::RunOutcome::kCompleted: return kExitCompleted;
+    case caravan::RunOutcome::kFailed: return kExitFailed;
+    case caravan::RunOutcome::kInterrupted: return kExitInterrupted;
+  }
+  return kExitFailed;
+}
+
+int Replay(const std::string& run_dir) {
+  if (!fs::is_directory(run_dir)) {
+    std::cerr << "caravan: " << run_dir << " is not a run folder\n";
+    return kExitBadInput;
+  }
+  const std::string error = caravan::WriteReplay(run_dir);
+  if (!error.empty()) {
+    std::cerr << "caravan: " << error << "\n";
+    return kExitFailed;
+  }
+  std::printf("replay: %s\n", (fs::path(run_dir) / "replay.html").string().c_str());
+  return kExitCompleted;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Caravan: centralized MPC for teams of one-armed quadrupeds carrying one payload"};
+  app.require_subcommand(1);
+  std::string scenario_path, out_dir, run_dir;
+  CLI::App* run = app.add_subcommand("run", "Run a scenario in closed loop and write a run folder");
+  run->add_option("scenario", scenario_path,
+                  "Scenario YAML (or a run's config.json); without it the built-in default (the push)");
+  run->add_option("--out,-o", out_dir, "Run folder (default runs/<scenario>-<timestamp>)");
+  CLI::App* replay = app.add_subcommand("replay", "Write replay.html for a run folder");
+  replay->add_option("run_dir", run_dir, "The run folder")->required();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitBadInput;
+  }
+  if (run->parsed()) return Run(scenario_path, out_dir);
+  if (replay->parsed()) return Replay(run_dir);
+  return kExitBadInput;
+}

@@ -1,0 +1,43 @@
+#pragma once
+/// The closed loop (DESIGN §5): the MPC at its rate, the plant at its own, the plan's inputs held in
+/// between, failure checks at every plant step; a run stops at the first fatal failure.
+#include <memory>
+#include <vector>
+
+#include "caravan/mpc/mpc.hpp"
+#include "caravan/sim/failures.hpp"
+#include "caravan/sim/plant.hpp"
+#include "caravan/sim/simulation.hpp"
+
+namespace caravan {
+
+class ClosedLoop {
+ public:
+  /// Builds the controller (with config.team) and the plant (with PlantTeam(config)). Throws
+  /// std::invalid_argument naming the problem when the configuration is inconsistent.
+  explicit ClosedLoop(SimulationConfig config);
+  ~ClosedLoop();
+  ClosedLoop(const ClosedLoop&) = delete;
+  ClosedLoop& operator=(const ClosedLoop&) = delete;
+
+  /// Runs from t = 0 to config.duration (or the first fatal failure, or the observer's stop). One
+  /// observer row per plant time 0, h, ..., duration; one MPC callback per control step. The loop
+  /// allocates nothing per step beyond what the observer does.
+  RunSummary Run(RunObserver* observer = nullptr);
+
+  const SimulationConfig& config() const { return config_; }
+  const Plant& plant() const { return plant_; }
+  Mpc& mpc() { return *mpc_; }
+
+ private:
+  void SetTargets(const MpcPlan& plan);
+
+  SimulationConfig config_;
+  std::unique_ptr<Mpc> mpc_;
+  Plant plant_;
+  MpcPlan delayed_active_;   ///< delay mode: the plan in force
+  MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
+  std::vector<double> solve_ms_;
+};
+
+}  // namespace caravan

@@ -1,0 +1,74 @@
+#pragma once
+/// What a real robot would fail on (DESIGN §5, issue 4), checked on the plant's state every step:
+/// the grip lost, a leg over-extended, a stance foot in a ditch or outside every allowed region, a
+/// robot fallen, a non-finite state.
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "caravan/model/team.hpp"
+#include "caravan/terrain/terrain.hpp"
+
+namespace caravan {
+
+enum class FailureCheck : int {
+  kGripLost = 0,        ///< shoulder (p + R shoulder_B) to handle farther than arm_reach + margin
+  kLegOverextension,    ///< stance foot farther than leg_reach + margin from its hip
+  kFootInDitch,         ///< stance foot inside a ditch (11)
+  kFootOutsideRegions,  ///< stance foot outside every allowed region (when there are regions)
+  kFallen,              ///< CoM too low above the terrain, or the trunk tilted too far
+  kNonFinite,           ///< NaN or Inf in a body's state
+  kCount
+};
+inline constexpr int kNumFailureChecks = static_cast<int>(FailureCheck::kCount);
+/// "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite".
+const char* ToString(FailureCheck check);
+std::optional<FailureCheck> FailureCheckFromString(std::string_view name);
+
+struct FailureThresholds {
+  double grip_margin = 0.01;           ///< allowed excess over arm_reach [m]
+  double leg_margin = 0.01;            ///< allowed excess over leg_reach [m]
+  double fall_height_fraction = 0.5;   ///< fallen below this fraction of nominal_height above the terrain
+  double max_tilt = 60.0 * 3.14159265358979323846 / 180.0;  ///< trunk z axis to world z [rad]
+  /// Which checks end the run (all by default); the others are only counted.
+  std::array<bool, kNumFailureChecks> fatal = {true, true, true, true, true, true};
+  /// Empty when valid, else a message naming the field.
+  std::string Validate() const;
+};
+
+/// One check firing on one body.
+struct FailureEvent {
+  FailureCheck check = FailureCheck::kNonFinite;
+  int body = 0;         ///< 0 the payload, i robot i
+  int foot = -1;        ///< 0..3 for foot checks, else -1
+  double time = 0.0;    ///< plant time [s]
+  double value = 0.0;   ///< the measured quantity (distance [m], height [m] or tilt [rad])
+  double limit = 0.0;   ///< the bound it crossed
+  /// kFallen: 0 height, 1 tilt; kFootInDitch: the ditch index; kFootOutsideRegions: the nearest region.
+  int detail = 0;
+};
+
+/// "payload" or "robot<i>".
+std::string BodyName(int body);
+/// E.g. "grip_lost: robot2 shoulder-to-handle distance 0.43 m exceeds arm_reach + margin 0.41 m at
+/// t = 3.412 s".
+std::string Describe(const FailureEvent& event);
+
+/// The checks at one plant step: which fired, and for each the first body (and foot) it fired on.
+struct FailureReport {
+  std::array<bool, kNumFailureChecks> fired{};
+  std::array<FailureEvent, kNumFailureChecks> event{};
+  bool Any() const;
+  /// The first fired check (in enum order) that `thresholds` call fatal; nullptr when none.
+  const FailureEvent* FirstFatal(const FailureThresholds& thresholds) const;
+};
+
+/// Runs every check on the team state `x` (size R+1) with feet `feet_W[i-1][f]` (world) and contact
+/// flags `contacts[i-1]` at `time`. Allocation-free; overwrites `report`.
+void CheckFailures(const TeamDescription& team, const Terrain& terrain, const FailureThresholds& thresholds,
+                   double time, const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W,
+                   const TeamContacts& contacts, FailureReport& report);
+
+}  // namespace caravan

@@ -1,0 +1,127 @@
+#pragma once
+/// Everything a closed-loop run needs (the resolved form of a scenario), what it reports while it
+/// runs, and what it sums up at the end. Plain data and helpers that do not need the controller; the
+/// loop itself is in closed_loop.hpp.
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "caravan/gait/gait.hpp"
+#include "caravan/model/team.hpp"
+#include "caravan/mpc/mpc.hpp"
+#include "caravan/ocp/settings.hpp"
+#include "caravan/sim/failures.hpp"
+#include "caravan/sim/plant.hpp"
+#include "caravan/terrain/terrain.hpp"
+
+namespace caravan {
+
+/// The plant's payload where it differs from the controller's model (unset: the same).
+struct ModelMismatch {
+  std::optional<double> payload_mass;  ///< m^0 of the plant [kg]
+  std::optional<Mat3> payload_inertia;  ///< I^0 of the plant, body frame [kg m^2]
+};
+
+struct SimulationConfig {
+  TeamDescription team;             ///< what the controller assumes
+  ModelMismatch mismatch;           ///< the plant's payload, where it differs
+  Terrain terrain;
+  std::vector<GaitSchedule> gaits;  ///< [robot-1]; shared by the controller and the plant
+  CommandSchedule commands;         ///< payload velocity commands
+  MpcSettings mpc;
+  double mpc_rate = 30.0;           ///< MPC updates per second [Hz]
+  /// Apply each plan only once its measured solve time has elapsed in simulated time.
+  bool delay_by_solve_time = false;
+  PlantSettings plant;              ///< plant.rate is the integration rate
+  FailureThresholds failures;
+  std::vector<Disturbance> disturbances;
+  double duration = 8.0;            ///< simulated time [s]
+  Vec3 payload_initial_position = Vec3(0.0, 0.0, 0.7);  ///< world [m]
+  double payload_initial_yaw = 0.0;                     ///< [rad]
+  /// Time from which the payload velocity error is averaged (transient excluded) [s].
+  double velocity_error_from = 1.0;
+
+  /// Empty when the pieces fit together (sizes, rates, times, body indices), else a message.
+  std::string Validate() const;
+};
+
+/// The controller's team with the mismatched payload mass and inertia: the plant's truth.
+TeamDescription PlantTeam(const SimulationConfig& config);
+
+/// The team at rest in its nominal standing pose around the initial payload pose (rotated by the
+/// initial yaw), feet under the hips on the terrain; `u` carries the weights (used before a first plan).
+/// x: size R+1, feet_W and u: size R.
+void InitialTeamState(const SimulationConfig& config, TeamState& x, std::vector<std::array<Vec3, kNumFeet>>& feet_W,
+                      TeamInput& u);
+
+class Plant;
+
+/// What an observer sees at every plant step (valid during the callback only). The row's time is
+/// plant.time(): the state there, the contacts and wrenches that act over the step starting there.
+struct PlantStepView {
+  const Plant& plant;
+  /// The controller's payload reference at the plant time (interpolated on the active plan's grid).
+  const BodyState& payload_reference;
+  double payload_reference_yaw;  ///< [rad]
+};
+
+/// What an observer sees after every MPC step.
+struct MpcStepView {
+  double time;           ///< plan time t0 [s]
+  const MpcPlan& plan;
+  const MpcStats& stats;
+  double wall_ms;        ///< solve time measured around Mpc::Step [ms]
+};
+
+/// Callbacks of a closed-loop run, on the running thread. All are optional.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void OnMpcStep(const MpcStepView&) {}
+  virtual void OnPlantStep(const PlantStepView&) {}
+  /// Polled at every plant step; true ends the run with outcome "interrupted".
+  virtual bool StopRequested() { return false; }
+};
+
+enum class RunOutcome { kCompleted, kFailed, kInterrupted };
+/// "completed", "failed", "interrupted".
+const char* ToString(RunOutcome outcome);
+
+inline constexpr int kNumSqpStatuses = static_cast<int>(SqpStatus::kInvalidInput) + 1;
+
+struct RunSummary {
+  RunOutcome outcome = RunOutcome::kCompleted;
+  std::optional<FailureEvent> failure;  ///< the fatal failure that ended a failed run
+  std::array<long, kNumFailureChecks> failure_counts{};  ///< plant steps at which each check fired
+  double simulated_time = 0.0;   ///< [s]
+  double wall_time = 0.0;        ///< [s]
+  double real_time_factor = 0.0; ///< simulated time / wall time
+  long plant_steps = 0;          ///< rows written (one per plant time)
+  long mpc_steps = 0;
+  // Payload tracking against the controller's reference (horizontal position, yaw).
+  double position_error_max = 0.0;  ///< [m]
+  double position_error_rms = 0.0;  ///< [m]
+  double yaw_error_max = 0.0;       ///< [rad]
+  double yaw_error_rms = 0.0;       ///< [rad]
+  /// Largest horizontal distance of the payload from where it started [m].
+  double payload_max_displacement = 0.0;
+  /// Mean and max of |v_xy - v_cmd,xy| from velocity_error_from on (command rotated by the reference
+  /// yaw) [m/s]; NaN when the run ended before.
+  double velocity_error_mean = 0.0;
+  double velocity_error_max = 0.0;
+  double friction_removed_impulse = 0.0;  ///< [N s]
+  long friction_clipped_steps = 0;
+  double swing_force_impulse = 0.0;       ///< planned force on feet the plant had in swing [N s]
+  long landings = 0;
+  long fallback_landings = 0;
+  double solve_ms_median = 0.0;
+  double solve_ms_p99 = 0.0;
+  double solve_ms_max = 0.0;
+  double solve_ms_mean = 0.0;
+  std::array<long, kNumSqpStatuses> status_counts{};  ///< by SqpStatus
+  long used_previous_plan = 0;
+  Vec3 payload_final_position = Vec3::Zero();  ///< [m]
+};
+
+}  // namespace caravan

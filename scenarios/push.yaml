@@ -1,0 +1,35 @@
+# The paper's disturbance rejection (§IV-B, Fig. 5): two Laikagos trot in place holding a beam still;
+# at t = 3.2 s robot 1 is pushed with 164 N along y for 0.8 s. The payload must stay where it is
+# (within 5 cm) and no robot may fall or lose its grip. This is also `caravan run`'s built-in default.
+name: push
+description: >-
+  Two Laikagos trot in place holding a beam still; at t = 3.2 s robot 1 is pushed with 164 N along y
+  for 0.8 s.
+duration: 8.0
+plant_rate: 1000
+mpc:
+  # The paper's horizon (15 x 1/30 s), re-planned at 100 Hz with two SQP iterations per step (a step
+  # takes about 2 ms): at 30 Hz the plan reacts to the push late enough that the robots end up at
+  # the edge of their reach when it ends.
+  rate: 100
+  horizon: 15
+  dt: 0.0333333333333333
+  # A 2 cm blend keeps the optimum off the reach limits (the plant allows 1 cm beyond them).
+  penalty: {K: 1000.0, eps: 0.02}
+  # Weaker foothold regularization lets the feet step out under the push.
+  weights: {W_r: [3.0, 3.0, 3.0]}
+  sqp: {max_iterations: 2}
+payload:
+  mass: 16.0
+  inertia: [1.6, 24.0, 1.6]
+  size: [4.2, 0.15, 0.15]
+  initial_position: [0.0, 0.0]   # height: resting on the robots' hands
+robots:
+  # A slightly crouched stance (0.40 m instead of the preset's 0.455 m) leaves the legs room to
+  # step sideways under the push.
+  - {preset: laikago, handle: [1.2, 0.0, 0.0], nominal_height: 0.40, gait: trot}
+  - {preset: laikago, handle: [-1.2, 0.0, 0.0], nominal_height: 0.40, gait: trot}
+commands:
+  - {at: 0.0, vx: 0.0, vy: 0.0, yaw_rate: 0.0}
+disturbances:
+  - {body: robot1, at: 3.2, duration: 0.8, force: [0.0, 164.0, 0.0]}

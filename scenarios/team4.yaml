@@ -1,0 +1,18 @@
+# A heterogeneous team of four: Laikago, A1, Aliengo and a second Laikago with four different gaits
+# carry the beam at 0.3 m/s, hands at a common height of 0.65 m.
+name: team4
+description: Laikago (trot), A1 (quick trot), Aliengo (crawl) and Laikago (pace) carry a beam at 0.3 m/s.
+duration: 11.0
+plant_rate: 1000
+mpc: {rate: 30, horizon: 15, dt: 0.0333333333333333}
+payload: {mass: 16.0, inertia: [1.6, 24.0, 1.6], size: [4.2, 0.15, 0.15], initial_position: [0.0, 0.0]}
+robots:
+  - {preset: laikago, handle: [1.5, 0.0, 0.0], hand_offset: [0.293, 0.0, 0.195], gait: trot}
+  - {preset: a1, handle: [0.5, 0.0, 0.0], hand_offset: [0.248, 0.0, 0.347],
+     gait: {gait: trot, period: 0.4, duty: 0.6}}
+  - {preset: aliengo, handle: [-0.5, 0.0, 0.0], hand_offset: [0.306, 0.0, 0.231],
+     gait: {gait: crawl, period: 0.8, duty: 0.75}}
+  - {preset: laikago, handle: [-1.5, 0.0, 0.0], hand_offset: [0.293, 0.0, 0.195],
+     gait: {gait: pace, period: 0.5, duty: 0.6}}
+commands:
+  - {at: 0.0, vx: 0.3}

@@ -1,0 +1,313 @@
+#include "caravan/io/run_writer.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "caravan/sim/plant.hpp"
+
+namespace caravan {
+namespace {
+
+inline size_t Z(int i) { return static_cast<size_t>(i); }
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+constexpr const char* kXyz[3] = {"x", "y", "z"};
+constexpr const char* kWxyz[4] = {"w", "x", "y", "z"};
+
+void AddVec(std::vector<std::string>& cols, const std::string& prefix) {
+  for (const char* c : kXyz) cols.push_back(prefix + "." + c);
+}
+
+void AddBody(std::vector<std::string>& cols, const std::string& body) {
+  AddVec(cols, body + ".p");
+  for (const char* c : kWxyz) cols.push_back(body + ".q." + c);
+  AddVec(cols, body + ".v");
+  AddVec(cols, body + ".w");
+}
+
+std::vector<int> DisturbedBodies(const SimulationConfig& config) {
+  std::vector<int> bodies;
+  for (const Disturbance& d : config.disturbances) bodies.push_back(d.body);
+  std::sort(bodies.begin(), bodies.end());
+  bodies.erase(std::unique(bodies.begin(), bodies.end()), bodies.end());
+  return bodies;
+}
+
+std::FILE* Open(const fs::path& path) {
+  std::FILE* f = std::fopen(path.string().c_str(), "wb");
+  if (!f) throw std::runtime_error("cannot write " + path.string());
+  return f;
+}
+
+void WriteTextFile(const fs::path& path, const std::string& text) {
+  // Write beside, then rename: a reader never sees half a file.
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out << text;
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+void WriteHeader(std::FILE* f, const std::vector<std::string>& cols) {
+  for (size_t i = 0; i < cols.size(); ++i) {
+    if (i) std::fputc(',', f);
+    std::fputs(cols[i].c_str(), f);
+  }
+  std::fputc('\n', f);
+}
+
+}  // namespace
+
+std::vector<std::string> TrajectoryColumns(const SimulationConfig& config) {
+  std::vector<std::string> cols = {"t"};
+  AddBody(cols, "payload");
+  AddVec(cols, "payload.ref.p");
+  cols.emplace_back("payload.ref.yaw");
+  for (int i = 1; i <= config.team.num_robots(); ++i) {
+    const std::string r = "robot" + std::to_string(i);
+    AddBody(cols, r);
+    for (int f = 0; f < kNumFeet; ++f) {
+      const std::string foot = r + "." + kFootNames[Z(f)];
+      cols.push_back(foot + ".contact");
+      AddVec(cols, foot + ".p");
+      AddVec(cols, foot + ".f");
+    }
+    AddVec(cols, r + ".hand.f");
+    AddVec(cols, r + ".hand.tau");
+  }
+  for (int b : DisturbedBodies(config)) {
+    AddVec(cols, BodyName(b) + ".disturbance.f");
+    AddVec(cols, BodyName(b) + ".disturbance.tau");
+  }
+  return cols;
+}
+
+std::vector<std::string> MpcColumns(const SimulationConfig& config) {
+  std::vector<std::string> cols = {"t", "status", "iterations", "cost", "merit", "step_norm", "alpha"};
+  for (int k = 0; k < kNumConstraintKinds; ++k) {
+    cols.push_back(std::string("viol.") + ToString(static_cast<ConstraintKind>(k)));
+  }
+  for (const char* c : {"time.derivatives_ms", "time.qp_ms", "time.line_search_ms", "time.total_ms", "time.wall_ms",
+                        "used_previous_plan"}) {
+    cols.emplace_back(c);
+  }
+  for (int i = 1; i <= config.team.num_robots(); ++i) {
+    for (int f = 0; f < kNumFeet; ++f) {
+      const std::string p = "robot" + std::to_string(i) + "." + kFootNames[Z(f)] + ".foothold";
+      cols.push_back(p + ".t");
+      AddVec(cols, p);
+    }
+  }
+  return cols;
+}
+
+std::string SummaryToJson(const Scenario& scenario, const RunSummary& s) {
+  Json j;
+  j["scenario"] = scenario.name;
+  j["outcome"] = ToString(s.outcome);
+  if (s.failure) {
+    const FailureEvent& e = *s.failure;
+    Json f;
+    f["check"] = ToString(e.check);
+    f["body"] = BodyName(e.body);
+    if (e.foot >= 0) f["foot"] = kFootNames[Z(e.foot)];
+    f["time"] = e.time;
+    f["value"] = e.value;
+    f["limit"] = e.limit;
+    f["message"] = Describe(e);
+    j["failure"] = f;
+  }
+  Json& counts = j["failure_counts"] = Json::object();
+  for (int c = 0; c < kNumFailureChecks; ++c) counts[ToString(static_cast<FailureCheck>(c))] = s.failure_counts[Z(c)];
+  j["duration"] = scenario.config.duration;
+  j["simulated_time"] = s.simulated_time;
+  j["plant_steps"] = s.plant_steps;
+  j["mpc_steps"] = s.mpc_steps;
+  j["payload_tracking"] = Json{{"position_error_max_m", s.position_error_max},
+                               {"position_error_rms_m", s.position_error_rms},
+                               {"yaw_error_max_rad", s.yaw_error_max},
+                               {"yaw_error_rms_rad", s.yaw_error_rms},
+                               {"max_displacement_m", s.payload_max_displacement},
+                               {"velocity_error_from_s", scenario.config.velocity_error_from},
+                               {"velocity_error_mean_mps", s.velocity_error_mean},
+                               {"velocity_error_max_mps", s.velocity_error_max},
+                               {"final_position", Json::array({s.payload_final_position.x(),
+                                                               s.payload_final_position.y(),
+                                                               s.payload_final_position.z()})}};
+  j["friction_projection"] = Json{{"removed_impulse_Ns", s.friction_removed_impulse},
+                                  {"clipped_steps", s.friction_clipped_steps}};
+  j["swing_force_impulse_Ns"] = s.swing_force_impulse;
+  j["landings"] = Json{{"total", s.landings}, {"fallback", s.fallback_landings}};
+  j["solve_time_ms"] =
+      Json{{"median", s.solve_ms_median}, {"p99", s.solve_ms_p99}, {"max", s.solve_ms_max}, {"mean", s.solve_ms_mean}};
+  j["real_time_factor"] = s.real_time_factor;
+  j["wall_time_s"] = s.wall_time;
+  Json& status = j["status_counts"] = Json::object();
+  for (int k = 0; k < kNumSqpStatuses; ++k) status[ToString(static_cast<SqpStatus>(k))] = s.status_counts[Z(k)];
+  j["used_previous_plan"] = s.used_previous_plan;
+  return j.dump(2) + "\n";
+}
+
+std::string DefaultRunDirectory(const std::string& scenario_name, const std::string& root) {
+  const std::time_t now = std::time(nullptr);
+  std::tm local{};
+  localtime_r(&now, &local);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &local);
+  const std::string base = (fs::path(root) / (scenario_name + "-" + stamp)).string();
+  std::string dir = base;
+  std::error_code ec;
+  for (int n = 2; fs::exists(dir, ec); ++n) dir = base + "-" + std::to_string(n);
+  return dir;
+}
+
+RunWriter::RunWriter(std::string run_dir, const Scenario& scenario, long flush_every)
+    : run_dir_(std::move(run_dir)), scenario_(scenario), flush_every_(std::max<long>(flush_every, 1)) {
+  const fs::path dir(run_dir_);
+  WriteTextFile(dir / "config.json", ScenarioToJson(scenario_));
+  const auto traj_cols = TrajectoryColumns(scenario_.config);
+  const auto mpc_cols = MpcColumns(scenario_.config);
+  trajectory_ = Open(dir / "trajectory.csv");
+  try {
+    mpc_ = Open(dir / "mpc.csv");
+  } catch (...) {
+    std::fclose(trajectory_);
+    throw;
+  }
+  WriteHeader(trajectory_, traj_cols);
+  WriteHeader(mpc_, mpc_cols);
+  std::fflush(trajectory_);
+  std::fflush(mpc_);
+  disturbed_bodies_ = DisturbedBodies(scenario_.config);
+  // 32 characters per number is more than %.9g ever needs ("-1.23456789e-308" is 16).
+  row_.assign((std::max(traj_cols.size(), mpc_cols.size()) + 4) * 32, '\0');
+}
+
+RunWriter::~RunWriter() {
+  if (trajectory_) std::fclose(trajectory_);
+  if (mpc_) std::fclose(mpc_);
+}
+
+void RunWriter::Put(double v) {
+  if (!first_in_row_) row_[row_size_++] = ',';
+  first_in_row_ = false;
+  char* begin = row_.data() + row_size_;
+  char* end = row_.data() + row_.size();
+  if (std::isnan(v)) {
+    // One spelling for every NaN (to_chars would print "-nan" for some).
+    std::copy_n("nan", 3, begin);
+    row_size_ += 3;
+    return;
+  }
+  const auto res = std::to_chars(begin, end, v, std::chars_format::general, 9);
+  row_size_ = static_cast<size_t>(res.ptr - row_.data());
+}
+
+void RunWriter::PutText(const char* s) {
+  if (!first_in_row_) row_[row_size_++] = ',';
+  first_in_row_ = false;
+  while (*s && row_size_ + 1 < row_.size()) row_[row_size_++] = *s++;
+}
+
+void RunWriter::EndRow(std::FILE* file) {
+  row_[row_size_++] = '\n';
+  std::fwrite(row_.data(), 1, row_size_, file);
+  row_size_ = 0;
+  first_in_row_ = true;
+}
+
+void RunWriter::OnPlantStep(const PlantStepView& view) {
+  if (!trajectory_) return;
+  const Plant& plant = view.plant;
+  const TeamState& x = plant.state();
+  auto put3 = [this](const Vec3& v) {
+    Put(v.x());
+    Put(v.y());
+    Put(v.z());
+  };
+  auto put_body = [&](const BodyState& b) {
+    put3(b.p);
+    Put(b.q.w());
+    Put(b.q.x());
+    Put(b.q.y());
+    Put(b.q.z());
+    put3(b.v);
+    put3(b.w);
+  };
+  Put(plant.time());
+  put_body(x[0]);
+  put3(view.payload_reference.p);
+  Put(view.payload_reference_yaw);
+  const int R = plant.team().num_robots();
+  for (int i = 1; i <= R; ++i) {
+    put_body(x[Z(i)]);
+    const RobotInput& a = plant.applied()[Z(i - 1)];
+    for (int f = 0; f < kNumFeet; ++f) {
+      Put(plant.contacts()[Z(i - 1)][Z(f)] ? 1.0 : 0.0);
+      put3(plant.feet_W()[Z(i - 1)][Z(f)]);
+      put3(a.f_W[Z(f)]);
+    }
+    put3(a.f_h);
+    put3(a.tau_h);
+  }
+  for (int b : disturbed_bodies_) {
+    put3(plant.disturbance_force_W()[Z(b)]);
+    put3(plant.disturbance_torque_W()[Z(b)]);
+  }
+  EndRow(trajectory_);
+  if (++rows_ % flush_every_ == 0) Flush();
+}
+
+void RunWriter::OnMpcStep(const MpcStepView& view) {
+  if (!mpc_) return;
+  const MpcStats& s = view.stats;
+  Put(view.time);
+  PutText(ToString(s.status));
+  Put(static_cast<double>(s.iterations));
+  Put(s.cost);
+  Put(s.merit);
+  Put(s.step_norm);
+  Put(s.line_search_alpha);
+  for (int k = 0; k < kNumConstraintKinds; ++k) Put(s.max_violation[Z(k)]);
+  Put(s.time_derivatives_ms);
+  Put(s.time_qp_ms);
+  Put(s.time_line_search_ms);
+  Put(s.time_total_ms);
+  Put(view.wall_ms);
+  Put(s.used_previous_plan ? 1.0 : 0.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& feet : view.plan.next_touchdown) {
+    for (const PlannedFoothold& td : feet) {
+      Put(td.valid ? td.time : nan);
+      Put(td.valid ? td.p_W.x() : nan);
+      Put(td.valid ? td.p_W.y() : nan);
+      Put(td.valid ? td.p_W.z() : nan);
+    }
+  }
+  EndRow(mpc_);
+}
+
+void RunWriter::Flush() {
+  if (trajectory_) std::fflush(trajectory_);
+  if (mpc_) std::fflush(mpc_);
+}
+
+void RunWriter::Finish(const RunSummary& summary) {
+  Flush();
+  if (trajectory_) std::fclose(trajectory_);
+  if (mpc_) std::fclose(mpc_);
+  trajectory_ = mpc_ = nullptr;
+  WriteTextFile(fs::path(run_dir_) / "summary.json", SummaryToJson(scenario_, summary));
+}
+
+}  // namespace caravan

@@ -1,0 +1,215 @@
+#include "caravan/sim/closed_loop.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <utility>
+
+namespace caravan {
+namespace {
+
+inline size_t Z(int i) { return static_cast<size_t>(i); }
+using Clock = std::chrono::steady_clock;
+
+constexpr double kPi = 3.14159265358979323846;
+
+double WrapAngle(double a) {
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a < 0.0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+SimulationConfig Validated(SimulationConfig config) {
+  if (auto e = config.Validate(); !e.empty()) throw std::invalid_argument(e);
+  if (auto e = config.mpc.Validate(); !e.empty()) throw std::invalid_argument(e);
+  return config;
+}
+
+// The plan's landing point is on its grid, up to one shooting interval after the gait's touchdown.
+PlantSettings PlantSettingsFor(const SimulationConfig& config) {
+  PlantSettings s = config.plant;
+  s.touchdown_time_tolerance = config.mpc.ocp.dt + 2.0 / s.rate;
+  return s;
+}
+
+// The payload reference of `plan` at `time`, interpolated between its stages.
+void ReferenceAt(const MpcPlan& plan, double time, BodyState& ref, double& yaw) {
+  const auto& refs = plan.payload_reference;
+  const int N = static_cast<int>(refs.size()) - 1;
+  if (N <= 0 || !(plan.dt > 0.0)) {
+    ref = refs.front();
+  } else {
+    const double s = std::clamp((time - plan.t0) / plan.dt, 0.0, static_cast<double>(N));
+    const int k = std::min(static_cast<int>(std::floor(s)), N - 1);
+    const double a = s - k;
+    const BodyState& r0 = refs[Z(k)];
+    const BodyState& r1 = refs[Z(k + 1)];
+    ref.p = (1.0 - a) * r0.p + a * r1.p;
+    ref.v = (1.0 - a) * r0.v + a * r1.v;
+    ref.w = (1.0 - a) * r0.w + a * r1.w;
+    ref.q = r0.q.slerp(a, r1.q);
+  }
+  yaw = Yaw(ref.q);
+}
+
+}  // namespace
+
+ClosedLoop::ClosedLoop(SimulationConfig config)
+    : config_(Validated(std::move(config))),
+      mpc_(std::make_unique<Mpc>(config_.team, config_.terrain, config_.gaits, config_.commands, config_.mpc)),
+      plant_(PlantTeam(config_), config_.terrain, config_.gaits, PlantSettingsFor(config_), config_.disturbances) {
+  // Same shapes as the controller's plan, so that copying one in delay mode does not allocate.
+  delayed_active_ = mpc_->plan();
+  delayed_pending_ = mpc_->plan();
+  solve_ms_.reserve(Z(static_cast<int>(std::ceil(config_.duration * config_.mpc_rate)) + 8));
+}
+
+ClosedLoop::~ClosedLoop() = default;
+
+void ClosedLoop::SetTargets(const MpcPlan& plan) {
+  const int R = config_.team.num_robots();
+  for (int i = 0; i < R; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) {
+      const PlannedFoothold& td = plan.next_touchdown[Z(i)][Z(f)];
+      if (td.valid && td.p_W.allFinite()) plant_.SetTouchdownTarget(i + 1, f, td.p_W, td.time);
+    }
+  }
+}
+
+RunSummary ClosedLoop::Run(RunObserver* observer) {
+  RunSummary sum;
+  TeamState x0;
+  std::vector<std::array<Vec3, kNumFeet>> feet0;
+  TeamInput u0;
+  InitialTeamState(config_, x0, feet0, u0);
+  plant_.Reset(x0, feet0);
+  solve_ms_.clear();
+
+  const long last_step = std::lround(config_.duration * config_.plant.rate);
+  const double mpc_period = 1.0 / config_.mpc_rate;
+  const bool delay = config_.delay_by_solve_time;
+  long mpc_index = 0;
+  double next_mpc_time = 0.0;
+  const MpcPlan* active = nullptr;
+  bool pending = false;
+  double pending_time = 0.0;
+
+  FailureReport report;
+  BodyState ref = x0[0];
+  double ref_yaw = Yaw(x0[0].q);
+  const Vec2 start_xy = x0[0].p.head<2>();
+  double pos_sq = 0.0, yaw_sq = 0.0, vel_sum = 0.0;
+  long vel_samples = 0;
+
+  const auto wall_start = Clock::now();
+  for (long k = 0;; ++k) {
+    const double t = plant_.time();
+    CheckFailures(plant_.team(), plant_.terrain(), config_.failures, t, plant_.state(), plant_.feet_W(),
+                  plant_.contacts(), report);
+    for (int c = 0; c < kNumFailureChecks; ++c) {
+      if (report.fired[Z(c)]) ++sum.failure_counts[Z(c)];
+    }
+    const FailureEvent* fatal = report.FirstFatal(config_.failures);
+
+    if (!fatal && k < last_step && t >= next_mpc_time - 1e-9) {
+      const auto t_solve = Clock::now();
+      const MpcPlan& plan = mpc_->Step(t, plant_.state(), plant_.feet_W());
+      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t_solve).count();
+      const MpcStats& stats = mpc_->stats();
+      ++sum.mpc_steps;
+      solve_ms_.push_back(ms);
+      ++sum.status_counts[Z(static_cast<int>(stats.status))];
+      if (stats.used_previous_plan) ++sum.used_previous_plan;
+      if (observer) observer->OnMpcStep(MpcStepView{t, plan, stats, ms});
+      ++mpc_index;
+      next_mpc_time = static_cast<double>(mpc_index) * mpc_period;
+      if (delay) {
+        delayed_pending_ = plan;
+        pending = true;
+        pending_time = t + 1e-3 * ms;
+        // A real controller starts its next solve only when this one is done.
+        next_mpc_time = std::max(next_mpc_time, pending_time);
+      } else {
+        active = &plan;
+        SetTargets(plan);
+      }
+    }
+    if (delay && pending && t >= pending_time) {
+      std::swap(delayed_active_, delayed_pending_);
+      active = &delayed_active_;
+      pending = false;
+      SetTargets(*active);
+    }
+
+    // Zero-order hold of the plan in force; before any plan (delay mode) the standing input.
+    plant_.ApplyInputs(active ? active->InputAt(t) : u0);
+    if (active) ReferenceAt(*active, t, ref, ref_yaw);
+
+    const BodyState& payload = plant_.state()[0];
+    if (payload.p.allFinite()) {
+      const double e_pos = (payload.p.head<2>() - ref.p.head<2>()).norm();
+      const double e_yaw = std::abs(WrapAngle(Yaw(payload.q) - ref_yaw));
+      sum.position_error_max = std::max(sum.position_error_max, e_pos);
+      sum.yaw_error_max = std::max(sum.yaw_error_max, e_yaw);
+      pos_sq += e_pos * e_pos;
+      yaw_sq += e_yaw * e_yaw;
+      sum.payload_max_displacement = std::max(sum.payload_max_displacement, (payload.p.head<2>() - start_xy).norm());
+      if (t >= config_.velocity_error_from - 1e-9) {
+        const VelocityCommand cmd = CommandAt(config_.commands, t);
+        const double c = std::cos(ref_yaw), s = std::sin(ref_yaw);
+        const Vec2 v_cmd(c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy);
+        const double e_vel = (payload.v.head<2>() - v_cmd).norm();
+        vel_sum += e_vel;
+        ++vel_samples;
+        sum.velocity_error_max = std::max(sum.velocity_error_max, e_vel);
+      }
+    }
+    ++sum.plant_steps;
+    if (observer) observer->OnPlantStep(PlantStepView{plant_, ref, ref_yaw});
+
+    if (fatal) {
+      sum.outcome = RunOutcome::kFailed;
+      sum.failure = *fatal;
+      break;
+    }
+    if (k >= last_step) break;
+    if (observer && observer->StopRequested()) {
+      sum.outcome = RunOutcome::kInterrupted;
+      break;
+    }
+    plant_.Advance();
+  }
+  sum.wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
+
+  sum.simulated_time = plant_.time();
+  sum.real_time_factor = sum.wall_time > 0.0 ? sum.simulated_time / sum.wall_time : 0.0;
+  const double n = static_cast<double>(std::max<long>(sum.plant_steps, 1));
+  sum.position_error_rms = std::sqrt(pos_sq / n);
+  sum.yaw_error_rms = std::sqrt(yaw_sq / n);
+  sum.velocity_error_mean =
+      vel_samples > 0 ? vel_sum / static_cast<double>(vel_samples) : std::numeric_limits<double>::quiet_NaN();
+  if (vel_samples == 0) sum.velocity_error_max = std::numeric_limits<double>::quiet_NaN();
+  sum.friction_removed_impulse = plant_.friction_removed_impulse();
+  sum.friction_clipped_steps = plant_.friction_clipped_steps();
+  sum.swing_force_impulse = plant_.swing_force_impulse();
+  sum.landings = plant_.landings();
+  sum.fallback_landings = plant_.fallback_landings();
+  sum.payload_final_position = plant_.state()[0].p;
+  if (!solve_ms_.empty()) {
+    std::vector<double> sorted = solve_ms_;
+    std::sort(sorted.begin(), sorted.end());
+    const size_t m = sorted.size();
+    sum.solve_ms_median = m % 2 == 1 ? sorted[m / 2] : 0.5 * (sorted[m / 2 - 1] + sorted[m / 2]);
+    const size_t rank = static_cast<size_t>(std::ceil(0.99 * static_cast<double>(m)));
+    sum.solve_ms_p99 = sorted[std::clamp<size_t>(rank, 1, m) - 1];
+    sum.solve_ms_max = sorted.back();
+    double total = 0.0;
+    for (double v : sorted) total += v;
+    sum.solve_ms_mean = total / static_cast<double>(m);
+  }
+  return sum;
+}
+
+}  // namespace caravan

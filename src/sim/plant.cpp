@@ -1,0 +1,257 @@
+#include "caravan/sim/plant.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+namespace caravan {
+namespace {
+
+inline size_t Z(int i) { return static_cast<size_t>(i); }
+
+inline double SmoothStep(double s) { return s * s * (3.0 - 2.0 * s); }
+
+// The ground under p; NaN for a non-finite p (a diverged state is reported by the failure checks,
+// and height fields must not be indexed with NaN).
+inline double GroundUnder(const HeightMap& h, const Vec3& p) {
+  return p.head<2>().allFinite() ? h.Height(p.x(), p.y()) : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+std::string PlantSettings::Validate() const {
+  if (!(rate > 0.0) || !std::isfinite(rate)) return "plant.rate must be positive and finite";
+  if (!(mu >= 0.0) || !std::isfinite(mu)) return "plant.mu must be non-negative and finite";
+  if (!(swing_clearance >= 0.0) || !std::isfinite(swing_clearance)) {
+    return "plant.swing_clearance must be non-negative and finite";
+  }
+  if (!(touchdown_time_tolerance >= 0.0)) return "plant.touchdown_time_tolerance must be non-negative";
+  return {};
+}
+
+Vec3 ProjectOntoFrictionCone(const Vec3& f, const Vec3& n, double mu) {
+  const double f_n = f.dot(n);
+  const Vec3 f_t = f - f_n * n;
+  const double s = f_t.norm();
+  if (s <= mu * f_n) return f;                 // inside the cone
+  if (mu * s <= -f_n) return Vec3::Zero();     // inside the polar cone: the apex is nearest
+  // Nearest point on the boundary ray through the tangential direction of f.
+  const double fn_new = (f_n + mu * s) / (1.0 + mu * mu);
+  return fn_new * n + (mu * fn_new / s) * f_t;
+}
+
+Vec3 SwingFootPosition(const Vec3& p_liftoff, const Vec3& p_touchdown, double progress, double clearance) {
+  const double s = std::clamp(progress, 0.0, 1.0);
+  Vec3 p;
+  p.head<2>() = p_liftoff.head<2>() + SmoothStep(s) * (p_touchdown.head<2>() - p_liftoff.head<2>());
+  const double apex = std::max(p_liftoff.z(), p_touchdown.z()) + clearance;
+  if (s < 0.5) {
+    p.z() = p_liftoff.z() + SmoothStep(2.0 * s) * (apex - p_liftoff.z());
+  } else {
+    p.z() = apex + SmoothStep(2.0 * s - 1.0) * (p_touchdown.z() - apex);
+  }
+  return p;
+}
+
+Plant::Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, PlantSettings settings,
+             std::vector<Disturbance> disturbances)
+    : team_(std::move(team)),
+      terrain_(std::move(terrain)),
+      gaits_(std::move(gaits)),
+      settings_(settings),
+      disturbances_(std::move(disturbances)) {
+  if (auto e = ValidateTeam(team_); !e.empty()) throw std::invalid_argument("plant team: " + e);
+  terrain_.Validate();
+  if (auto e = settings_.Validate(); !e.empty()) throw std::invalid_argument(e);
+  const int R = team_.num_robots();
+  if (static_cast<int>(gaits_.size()) != R) {
+    throw std::invalid_argument("plant: one gait schedule per robot is needed (got " +
+                                std::to_string(gaits_.size()) + " for " + std::to_string(R) + " robots)");
+  }
+  h_ = 1.0 / settings_.rate;
+  for (size_t d = 0; d < disturbances_.size(); ++d) {
+    const Disturbance& dist = disturbances_[d];
+    const std::string who = "disturbances[" + std::to_string(d) + "]";
+    if (dist.body < 0 || dist.body > R) {
+      throw std::invalid_argument(who + ".body " + std::to_string(dist.body) + " is not a body of a team of " +
+                                  std::to_string(R) + " robots");
+    }
+    if (!std::isfinite(dist.start_time) || !(dist.duration >= 0.0) || !std::isfinite(dist.duration)) {
+      throw std::invalid_argument(who + " needs a finite start time and a non-negative duration");
+    }
+    if (!dist.force_W.allFinite() || !dist.torque_W.allFinite()) {
+      throw std::invalid_argument(who + " has a non-finite force or torque");
+    }
+    disturbance_steps_.push_back({std::lround(dist.start_time * settings_.rate),
+                                  std::lround((dist.start_time + dist.duration) * settings_.rate)});
+  }
+  x_.assign(Z(R + 1), BodyState{});
+  acc_.assign(Z(R + 1), BodyAcceleration{});
+  feet_.assign(Z(R), {});
+  feet_W_.assign(Z(R), ZeroVec3s());
+  contacts_.assign(Z(R), ContactFlags{});
+  applied_.assign(Z(R), RobotInput{});
+  extra_force_W_.assign(Z(R + 1), Vec3::Zero());
+  extra_torque_W_.assign(Z(R + 1), Vec3::Zero());
+}
+
+bool Plant::HasDisturbance(int body) const {
+  for (size_t d = 0; d < disturbances_.size(); ++d) {
+    if (disturbances_[d].body == body && disturbance_steps_[d][1] > disturbance_steps_[d][0]) return true;
+  }
+  return false;
+}
+
+void Plant::Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W) {
+  const int R = team_.num_robots();
+  if (static_cast<int>(x.size()) != R + 1 || static_cast<int>(feet_W.size()) != R) {
+    throw std::invalid_argument("Plant::Reset: the state needs R+1 bodies and the feet R robots");
+  }
+  x_ = x;
+  step_ = 0;
+  inputs_applied_ = false;
+  removed_impulse_ = 0.0;
+  clipped_steps_ = 0;
+  swing_impulse_ = 0.0;
+  landings_ = 0;
+  fallback_landings_ = 0;
+  for (int i = 0; i < R; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) {
+      PlantFoot& foot = feet_[Z(i)][Z(f)];
+      foot = PlantFoot{};
+      foot.p_W = feet_W[Z(i)][Z(f)];
+      foot.p_W.z() = GroundUnder(*terrain_.height, foot.p_W);
+    }
+  }
+  for (auto& a : applied_) a = RobotInput{};
+  for (auto& v : extra_force_W_) v.setZero();
+  for (auto& v : extra_torque_W_) v.setZero();
+  UpdateFeet(true);
+}
+
+void Plant::SetTouchdownTarget(int robot, int foot, const Vec3& p_W, double time) {
+  PlantFoot& ft = feet_[Z(robot - 1)][Z(foot)];
+  ft.has_target = true;
+  ft.target_p_W = p_W;
+  ft.target_time = time;
+}
+
+Vec3 Plant::HipOnTerrain(int robot, int foot) const {
+  const BodyState& xi = x_[Z(robot)];
+  Vec3 hip = xi.p + xi.q * team_.robots[Z(robot - 1)].hip_B[Z(foot)];
+  hip.z() = GroundUnder(*terrain_.height, hip);
+  return hip;
+}
+
+void Plant::UpdateFeet(bool at_reset) {
+  const double t = time();
+  const int R = team_.num_robots();
+  for (int i = 0; i < R; ++i) {
+    const GaitSchedule& gait = gaits_[Z(i)];
+    const ContactFlags flags = gait.ContactsAt(t);
+    for (int f = 0; f < kNumFeet; ++f) {
+      PlantFoot& ft = feet_[Z(i)][Z(f)];
+      const bool c = flags[Z(f)];
+      if (at_reset) {
+        if (!c) {
+          ft.liftoff_p_W = ft.p_W;
+          const double lo = gait.LastLiftoff(f, t);
+          ft.liftoff_time = std::isfinite(lo) ? lo : t;
+          ft.touchdown_time = gait.NextTouchdown(f, t);
+        }
+      } else if (c && !ft.contact) {
+        // Touchdown: where the latest plan put it, if that plan meant this touchdown.
+        const bool use_target = ft.has_target && ft.target_p_W.allFinite() &&
+                                std::abs(ft.target_time - t) <= settings_.touchdown_time_tolerance;
+        Vec3 p = use_target ? ft.target_p_W : HipOnTerrain(i + 1, f);
+        p.z() = GroundUnder(*terrain_.height, p);
+        ft.p_W = p;
+        ft.has_target = false;
+        ft.last_landing_fallback = !use_target;
+        ++landings_;
+        if (!use_target) ++fallback_landings_;
+      } else if (!c && ft.contact) {
+        ft.liftoff_p_W = ft.p_W;
+        ft.liftoff_time = t;
+      }
+      ft.contact = c;
+      if (!c) {
+        // The gait may change during a swing: ask for its end every step.
+        ft.touchdown_time = gait.NextTouchdown(f, t);
+        const Vec3 target = (ft.has_target && ft.target_p_W.allFinite()) ? ft.target_p_W : HipOnTerrain(i + 1, f);
+        const double span = ft.touchdown_time - ft.liftoff_time;
+        const double progress = (std::isfinite(span) && span > 0.0) ? (t - ft.liftoff_time) / span : 0.0;
+        ft.p_W = SwingFootPosition(ft.liftoff_p_W, target, progress, settings_.swing_clearance);
+      }
+      feet_W_[Z(i)][Z(f)] = ft.p_W;
+      contacts_[Z(i)][Z(f)] = c;
+    }
+  }
+}
+
+void Plant::ApplyInputs(const TeamInput& u) {
+  const int R = team_.num_robots();
+  const double mu = settings_.mu;
+  bool clipped = false;
+  for (int i = 0; i < R; ++i) {
+    const RobotInput& ui = u[Z(i)];
+    RobotInput& ai = applied_[Z(i)];
+    const Vec3& p_i = x_[Z(i + 1)].p;
+    for (int f = 0; f < kNumFeet; ++f) {
+      const Vec3& p_foot = feet_W_[Z(i)][Z(f)];
+      ai.r_W[Z(f)] = p_foot - p_i;  // lever arm from the actual foot
+      const Vec3& f_plan = ui.f_W[Z(f)];
+      if (contacts_[Z(i)][Z(f)]) {
+        if (p_foot.head<2>().allFinite()) {
+          terrain_.height->Evaluate(p_foot.x(), p_foot.y(), terrain_point_);
+        } else {
+          terrain_point_.normal = Vec3::UnitZ();
+        }
+        const Vec3 f_cone = ProjectOntoFrictionCone(f_plan, terrain_point_.normal, mu);
+        const double removed = (f_plan - f_cone).norm();
+        if (std::isfinite(removed)) {
+          removed_impulse_ += removed * h_;
+          clipped = clipped || removed > 1e-9 * (1.0 + f_plan.norm());
+        }
+        ai.f_W[Z(f)] = f_cone;
+      } else {
+        ai.f_W[Z(f)].setZero();
+        const double lost = f_plan.norm();
+        if (std::isfinite(lost)) swing_impulse_ += lost * h_;
+      }
+    }
+    ai.f_h = ui.f_h;  // on the robot at the handle; the payload receives the negative
+    ai.tau_h = ui.tau_h;
+  }
+  if (clipped) ++clipped_steps_;
+  for (auto& v : extra_force_W_) v.setZero();
+  for (auto& v : extra_torque_W_) v.setZero();
+  for (size_t d = 0; d < disturbances_.size(); ++d) {
+    if (step_ >= disturbance_steps_[d][0] && step_ < disturbance_steps_[d][1]) {
+      extra_force_W_[Z(disturbances_[d].body)] += disturbances_[d].force_W;
+      extra_torque_W_[Z(disturbances_[d].body)] += disturbances_[d].torque_W;
+    }
+  }
+  // (2a)-(3b) with the applied wrenches.
+  ContinuousDynamics(team_, x_, applied_, contacts_, acc_, &extra_force_W_, &extra_torque_W_);
+  inputs_applied_ = true;
+}
+
+void Plant::Advance() {
+  if (!inputs_applied_) throw std::logic_error("Plant::Advance needs ApplyInputs first");
+  for (size_t b = 0; b < x_.size(); ++b) {
+    BodyState& xb = x_[b];
+    xb.v += h_ * acc_[b].a;               // velocities first ...
+    xb.w += h_ * acc_[b].wdot;
+    xb.p += h_ * xb.v;                    // ... then positions with the new velocities
+    xb.q = xb.q * QuatExp(h_ * xb.w);     // Lie-group update, body-frame angular velocity
+  }
+  ++step_;
+  inputs_applied_ = false;
+  UpdateFeet(false);
+}
+
+}  // namespace caravan

@@ -1,0 +1,86 @@
+#include "caravan/sim/simulation.hpp"
+
+#include <cmath>
+#include <Eigen/Geometry>
+
+namespace caravan {
+namespace {
+
+inline size_t Z(int i) { return static_cast<size_t>(i); }
+
+}  // namespace
+
+const char* ToString(RunOutcome outcome) {
+  switch (outcome) {
+    case RunOutcome::kCompleted: return "completed";
+    case RunOutcome::kFailed: return "failed";
+    case RunOutcome::kInterrupted: return "interrupted";
+  }
+  return "unknown";
+}
+
+TeamDescription PlantTeam(const SimulationConfig& config) {
+  TeamDescription team = config.team;
+  if (config.mismatch.payload_mass) team.payload.mass = *config.mismatch.payload_mass;
+  if (config.mismatch.payload_inertia) team.payload.inertia = *config.mismatch.payload_inertia;
+  return team;
+}
+
+std::string SimulationConfig::Validate() const {
+  if (auto e = ValidateTeam(team); !e.empty()) return e;
+  if (auto e = ValidateTeam(PlantTeam(*this)); !e.empty()) return "mismatch: " + e;
+  const int R = team.num_robots();
+  if (static_cast<int>(gaits.size()) != R) {
+    return "gaits: one schedule per robot is needed (got " + std::to_string(gaits.size()) + " for " +
+           std::to_string(R) + " robots)";
+  }
+  if (!(mpc_rate > 0.0) || !std::isfinite(mpc_rate)) return "mpc.rate must be positive and finite";
+  if (!(duration > 0.0) || !std::isfinite(duration)) return "duration must be positive and finite";
+  if (auto e = plant.Validate(); !e.empty()) return e;
+  if (mpc_rate > plant.rate) return "mpc.rate must not exceed plant_rate";
+  if (auto e = failures.Validate(); !e.empty()) return e;
+  for (size_t d = 0; d < disturbances.size(); ++d) {
+    if (disturbances[d].body < 0 || disturbances[d].body > R) {
+      return "disturbances[" + std::to_string(d) + "].body is not a body of the team";
+    }
+  }
+  for (size_t c = 1; c < commands.size(); ++c) {
+    if (commands[c].start_time < commands[c - 1].start_time) return "commands must be sorted by time";
+  }
+  if (!payload_initial_position.allFinite() || !std::isfinite(payload_initial_yaw)) {
+    return "payload.initial_position / initial_yaw must be finite";
+  }
+  if (!(velocity_error_from >= 0.0)) return "velocity_error_from must be non-negative";
+  return {};
+}
+
+void InitialTeamState(const SimulationConfig& config, TeamState& x, std::vector<std::array<Vec3, kNumFeet>>& feet_W,
+                      TeamInput& u) {
+  const TeamDescription& team = config.team;
+  const int R = team.num_robots();
+  TeamState x_local;
+  NominalStandingState(team, Vec3::Zero(), 0.0, x_local, u);
+  const Mat3 Rz = Eigen::AngleAxisd(config.payload_initial_yaw, Vec3::UnitZ()).toRotationMatrix();
+  const Quat qz(Rz);
+  const Vec3& p0 = config.payload_initial_position;
+  x.assign(Z(R + 1), BodyState{});
+  feet_W.assign(Z(R), ZeroVec3s());
+  for (int b = 0; b <= R; ++b) {
+    x[Z(b)].p = p0 + Rz * x_local[Z(b)].p;
+    x[Z(b)].q = qz * x_local[Z(b)].q;
+  }
+  for (int i = 1; i <= R; ++i) {
+    RobotInput& ui = u[Z(i - 1)];
+    for (int f = 0; f < kNumFeet; ++f) {
+      Vec3 foot = p0 + Rz * (x_local[Z(i)].p + ui.r_W[Z(f)]);
+      foot.z() = config.terrain.height->Height(foot.x(), foot.y());
+      feet_W[Z(i - 1)][Z(f)] = foot;
+      ui.r_W[Z(f)] = foot - x[Z(i)].p;
+      ui.f_W[Z(f)] = Rz * ui.f_W[Z(f)];
+    }
+    ui.f_h = Rz * ui.f_h;
+    ui.tau_h = Rz * ui.tau_h;
+  }
+}
+
+}  // namespace caravan

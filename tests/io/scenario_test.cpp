@@ -1,0 +1,316 @@
+// Scenario files: every shipped one loads; config.json reproduces a scenario exactly; defaults are
+// filled in; random ditches are seeded and separated; bad files get one message naming the file,
+// the line and the key.
+#include "caravan/io/scenario.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace caravan {
+namespace {
+
+namespace fs = std::filesystem;
+
+// This process's scratch folder; removed at the end when every test passed (kept for a look otherwise).
+fs::path ScratchRoot() {
+  return fs::path(::testing::TempDir()) / ("caravan_scenario_test_" + std::to_string(getpid()));
+}
+class RemoveScratch final : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (::testing::UnitTest::GetInstance()->Passed()) fs::remove_all(ScratchRoot());
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+
+std::vector<fs::path> ShippedScenarios() {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(fs::path(CARAVAN_SOURCE_DIR) / "scenarios")) {
+    if (e.path().extension() == ".yaml") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// Writes `text` to a file named `name` in a fresh folder and loads it; returns the error message.
+std::string LoadError(const std::string& name, const std::string& text, std::string* path_out = nullptr) {
+  const fs::path dir = ScratchRoot();
+  fs::create_directories(dir);
+  const fs::path path = dir / name;
+  std::ofstream(path) << text;
+  if (path_out) *path_out = path.string();
+  try {
+    LoadScenarioFile(path.string());
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* kMinimal = R"(name: minimal
+robots:
+  - {preset: laikago, handle: [1.2, 0, 0]}
+  - {preset: laikago, handle: [-1.2, 0, 0]}
+)";
+
+TEST(ScenarioFiles, EveryShippedScenarioLoads) {
+  const auto files = ShippedScenarios();
+  std::vector<std::string> names;
+  for (const auto& f : files) {
+    SCOPED_TRACE(f.string());
+    const Scenario s = LoadScenarioFile(f.string());
+    EXPECT_EQ(s.name, f.stem().string());
+    EXPECT_GE(s.config.team.num_robots(), 2);
+    EXPECT_EQ(s.config.Validate(), "");
+    names.push_back(s.name);
+  }
+  for (const char* expected : {"push", "ditches", "ramp", "trot", "crawl", "pronk", "team3", "team4"}) {
+    EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected << ".yaml is missing";
+  }
+}
+
+TEST(ScenarioFiles, ExperimentsMatchThePaper) {
+  const fs::path dir = fs::path(CARAVAN_SOURCE_DIR) / "scenarios";
+  const Scenario push = LoadScenarioFile((dir / "push.yaml").string());
+  ASSERT_EQ(push.config.disturbances.size(), 1u);
+  EXPECT_EQ(push.config.disturbances[0].body, 1);
+  EXPECT_DOUBLE_EQ(push.config.disturbances[0].start_time, 3.2);
+  EXPECT_DOUBLE_EQ(push.config.disturbances[0].duration, 0.8);
+  EXPECT_EQ(push.config.disturbances[0].force_W, Vec3(0.0, 164.0, 0.0));
+  EXPECT_EQ(push.presets, (std::vector<std::string>{"laikago", "laikago"}));
+
+  const Scenario ditches = LoadScenarioFile((dir / "ditches.yaml").string());
+  ASSERT_EQ(ditches.config.terrain.ditches.size(), 12u);
+  for (const Ditch& d : ditches.config.terrain.ditches) {
+    EXPECT_LE(d.width, 0.32);
+    EXPECT_EQ(d.b, 0.0);  // along the y axis
+  }
+  EXPECT_GE(ditches.config.gaits[0].segments().size(), 2u);
+
+  const Scenario ramp = LoadScenarioFile((dir / "ramp.yaml").string());
+  const auto* r = dynamic_cast<const RampTerrain*>(ramp.config.terrain.height.get());
+  ASSERT_NE(r, nullptr);
+  EXPECT_DOUBLE_EQ(r->H(), 1.6);
+  EXPECT_DOUBLE_EQ(r->kappa(), 0.8);
+  EXPECT_GE(ramp.config.gaits[0].segments().size(), 2u);
+
+  for (const char* team : {"team3", "team4"}) {
+    const Scenario s = LoadScenarioFile((dir / (std::string(team) + ".yaml")).string());
+    const size_t n = std::string(team) == "team3" ? 3u : 4u;
+    ASSERT_EQ(s.presets.size(), n);
+    EXPECT_NE(std::find(s.presets.begin(), s.presets.end(), "a1"), s.presets.end());
+    EXPECT_NE(std::find(s.presets.begin(), s.presets.end(), "aliengo"), s.presets.end());
+    // Hands at a common height, and different gaits.
+    std::vector<std::string> gaits;
+    for (size_t i = 0; i < n; ++i) {
+      const RobotDescription& rb = s.config.team.robots[i];
+      EXPECT_NEAR(rb.nominal_height + rb.hand_offset_B.z(), s.config.team.robots[0].nominal_height +
+                                                               s.config.team.robots[0].hand_offset_B.z(), 0.01);
+      gaits.push_back(s.config.gaits[i].segments()[0].gait.name + std::to_string(s.config.gaits[i].segments()[0].gait.period));
+    }
+    std::sort(gaits.begin(), gaits.end());
+    EXPECT_EQ(std::unique(gaits.begin(), gaits.end()), gaits.end()) << team << ": every robot has its own gait";
+  }
+}
+
+TEST(ScenarioFiles, DefaultScenarioIsThePushScenario) {
+  const Scenario def = DefaultScenario();
+  const Scenario push = LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "push.yaml").string());
+  EXPECT_EQ(ScenarioToJson(def), ScenarioToJson(push));
+}
+
+TEST(ScenarioFiles, ConfigJsonReproducesTheScenarioExactly) {
+  for (const auto& f : ShippedScenarios()) {
+    SCOPED_TRACE(f.string());
+    const Scenario s = LoadScenarioFile(f.string());
+    const std::string json = ScenarioToJson(s);
+    const Scenario again = LoadScenarioText(json, "config.json");
+    EXPECT_EQ(ScenarioToJson(again), json);
+    // Spot checks that the values, not only their text, survive.
+    EXPECT_EQ(again.config.team.payload.inertia, s.config.team.payload.inertia);
+    EXPECT_EQ(again.config.mpc.ocp.dt, s.config.mpc.ocp.dt);
+    EXPECT_EQ(again.config.payload_initial_position, s.config.payload_initial_position);
+    ASSERT_EQ(again.config.terrain.ditches.size(), s.config.terrain.ditches.size());
+    for (size_t j = 0; j < s.config.terrain.ditches.size(); ++j) {
+      EXPECT_EQ(again.config.terrain.ditches[j].c, s.config.terrain.ditches[j].c);
+    }
+  }
+}
+
+TEST(ScenarioFiles, FillsEveryDefault) {
+  const Scenario s = LoadScenarioText(kMinimal, "minimal.yaml");
+  const SimulationConfig& c = s.config;
+  EXPECT_EQ(c.team.payload.mass, 16.0);  // Table I
+  EXPECT_EQ(c.team.payload.inertia, Mat3(Vec3(1.6, 24.0, 1.6).asDiagonal()));
+  EXPECT_FALSE(c.mismatch.payload_mass.has_value());
+  EXPECT_EQ(PlantTeam(c).payload.mass, 16.0);
+  EXPECT_EQ(c.mpc.ocp.horizon, 15);
+  EXPECT_EQ(c.mpc.ocp.penalty.K, 42.0);
+  EXPECT_EQ(c.plant.rate, 1000.0);
+  EXPECT_EQ(c.plant.mu, c.mpc.ocp.mu);
+  ASSERT_EQ(c.commands.size(), 1u);
+  EXPECT_EQ(c.commands[0].command.vx, 0.0);
+  EXPECT_EQ(c.gaits[0].GaitAt(0.0).name, "stand");
+  // The payload rests on the hands: its height follows from the robots' nominal stance.
+  const RobotDescription& r = c.team.robots[0];
+  EXPECT_NEAR(c.payload_initial_position.z(), r.nominal_height + r.hand_offset_B.z(), 0.02);
+  // Everything is in config.json.
+  const std::string json = ScenarioToJson(s);
+  for (const char* key : {"\"plant_rate\"", "\"mass\"", "\"inertia\"", "\"hips\"", "\"W_p\"", "\"penalty\"",
+                          "\"gait\"", "\"terrain\"", "\"commands\"", "\"disturbances\"", "\"mismatch\"", "\"rate\"",
+                          "\"horizon\"", "\"dt\"", "\"qp_backend\"", "\"fatal\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  }
+}
+
+TEST(ScenarioFiles, MismatchChangesOnlyThePlantsPayload) {
+  const Scenario s = LoadScenarioText(std::string(kMinimal) + "mismatch: {payload_mass: 20, payload_inertia: [2, 30, 2]}\n",
+                                      "m.yaml");
+  EXPECT_EQ(s.config.team.payload.mass, 16.0);
+  EXPECT_EQ(PlantTeam(s.config).payload.mass, 20.0);
+  EXPECT_EQ(PlantTeam(s.config).payload.inertia(1, 1), 30.0);
+}
+
+TEST(ScenarioFiles, RandomDitchesAreSeededInsideTheRangeAndSeparated) {
+  auto load = [](int seed) {
+    return LoadScenarioText(std::string(kMinimal) +
+                                "ditches: {random: {count: 12, max_width: 0.32, x_range: [2, 12], min_gap: 0.3, seed: " +
+                                std::to_string(seed) + "}}\n",
+                            "d.yaml")
+        .config.terrain.ditches;
+  };
+  const auto a = load(7), b = load(7), c = load(8);
+  ASSERT_EQ(a.size(), 12u);
+  bool differs = false;
+  double last_edge = 2.0;
+  for (size_t j = 0; j < a.size(); ++j) {
+    EXPECT_EQ(a[j].c, b[j].c);
+    EXPECT_EQ(a[j].width, b[j].width);
+    differs = differs || a[j].c != c[j].c;
+    const double centre = -a[j].c / a[j].a;
+    EXPECT_GE(centre - 0.5 * a[j].width, last_edge - 1e-12);
+    EXPECT_LE(a[j].width, 0.32);
+    EXPECT_GE(a[j].width, 0.16);
+    if (j > 0) {
+      EXPECT_GE(centre - 0.5 * a[j].width - last_edge, 0.3 - 1e-12);
+    }
+    last_edge = centre + 0.5 * a[j].width;
+  }
+  EXPECT_LE(last_edge, 12.0 + 1e-12);
+  EXPECT_TRUE(differs);
+  // Too many for the range: a clear message.
+  const std::string e = LoadError("tight.yaml", std::string(kMinimal) +
+                                                    "ditches: {random: {count: 30, max_width: 0.32, x_range: [2, 4]}}\n");
+  EXPECT_NE(e.find("tight.yaml:5:"), std::string::npos) << e;
+  EXPECT_NE(e.find("ditches.random.x_range"), std::string::npos) << e;
+}
+
+// ---- Bad files: one message with the file, the line, the column and the key ---------------------
+
+TEST(ScenarioErrors, UnknownKeyNamesFileLineAndKeyAndSuggests) {
+  std::string path;
+  const std::string e = LoadError("typo.yaml", "name: typo\nduration: 5\nrobts:\n  - {preset: laikago}\n", &path);
+  EXPECT_EQ(e.rfind(path + ":3:1: robts: unknown key; did you mean 'robots'?", 0), 0u) << e;
+  const std::string nested =
+      LoadError("nested.yaml", std::string(kMinimal) + "mpc:\n  horizon: 10\n  sqp: {max_iter: 3}\n");
+  EXPECT_NE(nested.find("nested.yaml:7:9: mpc.sqp.max_iter: unknown key"), std::string::npos) << nested;
+  const std::string robot =
+      LoadError("robot.yaml", "robots:\n  - {preset: laikago, handle: [0, 0, 0], mas: 3}\n");
+  EXPECT_NE(robot.find("robot.yaml:2:42: robots[0].mas: unknown key; did you mean 'mass'?"), std::string::npos) << robot;
+}
+
+TEST(ScenarioErrors, WrongTypeNamesTheKey) {
+  const std::string e = LoadError("type.yaml", std::string(kMinimal) + "payload:\n  mass: heavy\n");
+  EXPECT_NE(e.find("type.yaml:6:9: payload.mass: expected a number, got 'heavy'"), std::string::npos) << e;
+  const std::string vec = LoadError("vec.yaml", std::string(kMinimal) + "gravity: [0, -9.81]\n");
+  EXPECT_NE(vec.find("vec.yaml:5:10: gravity: expected a list of 3 numbers"), std::string::npos) << vec;
+  const std::string quoted = LoadError("quoted.yaml", std::string(kMinimal) + "duration: \"5\"\n");
+  EXPECT_NE(quoted.find("quoted.yaml:5:11: duration: expected a number, got the quoted string '5'"), std::string::npos)
+      << quoted;
+  const std::string map = LoadError("map.yaml", "robots: {preset: laikago}\n");
+  EXPECT_NE(map.find("map.yaml:1:9: robots: expected a list"), std::string::npos) << map;
+}
+
+TEST(ScenarioErrors, NegativeMassNamesTheRobot) {
+  const std::string e = LoadError("mass.yaml",
+                                  "robots:\n  - {preset: laikago, handle: [1, 0, 0]}\n"
+                                  "  - {preset: laikago, handle: [-1, 0, 0], mass: -3}\n");
+  EXPECT_NE(e.find("mass.yaml:3:49: robots[1].mass: must be positive, got -3"), std::string::npos) << e;
+  const std::string pl = LoadError("pmass.yaml", std::string(kMinimal) + "payload: {mass: 0}\n");
+  EXPECT_NE(pl.find("pmass.yaml:5:17: payload.mass: must be positive"), std::string::npos) << pl;
+}
+
+TEST(ScenarioErrors, UnknownPresetListsTheKnownOnes) {
+  const std::string e = LoadError("preset.yaml", "robots:\n  - preset: laikagoo\n    handle: [1, 0, 0]\n");
+  EXPECT_NE(e.find("preset.yaml:2:13: robots[0].preset: unknown preset 'laikagoo' (known: "), std::string::npos) << e;
+  EXPECT_NE(e.find("aliengo"), std::string::npos) << e;
+}
+
+TEST(ScenarioErrors, UnknownGaitListsTheKnownOnes) {
+  const std::string e =
+      LoadError("gait.yaml", "robots:\n  - {preset: a1, handle: [1, 0, 0], gait: trott}\n");
+  EXPECT_NE(e.find("gait.yaml:2:43: robots[0].gait: unknown gait 'trott' (known: stand, trot"), std::string::npos) << e;
+  const std::string seq = LoadError("gaits.yaml",
+                                    "robots:\n  - preset: a1\n    handle: [1, 0, 0]\n    gait:\n"
+                                    "      - {at: 0, gait: trot}\n      - {at: 2, gait: gallop}\n");
+  EXPECT_NE(seq.find("gaits.yaml:6:23: robots[0].gait[1].gait: unknown gait 'gallop'"), std::string::npos) << seq;
+  const std::string order = LoadError("order.yaml",
+                                      "robots:\n  - preset: a1\n    handle: [1, 0, 0]\n    gait:\n"
+                                      "      - {at: 0, gait: trot}\n      - {at: 0, gait: crawl}\n");
+  EXPECT_NE(order.find("order.yaml:6:14: robots[0].gait[1].at: gait changes must be in increasing time order"),
+            std::string::npos)
+      << order;
+  const std::string duty =
+      LoadError("duty.yaml", "robots:\n  - {preset: a1, handle: [1, 0, 0], gait: {gait: trot, duty: 1.5}}\n");
+  EXPECT_NE(duty.find("duty.yaml:2:62: robots[0].gait.duty: must be at most 1"), std::string::npos) << duty;
+}
+
+TEST(ScenarioErrors, OtherMistakesAreNamedToo) {
+  const std::string syntax = LoadError("syntax.yaml", "robots:\n  - {preset: laikago, handle: [1, 0, 0]\n");
+  EXPECT_NE(syntax.find("syntax.yaml:"), std::string::npos) << syntax;
+  EXPECT_NE(syntax.find("not valid YAML"), std::string::npos) << syntax;
+  const std::string handle = LoadError("handle.yaml", "robots:\n  - {preset: laikago}\n");
+  EXPECT_NE(handle.find("handle.yaml:2:5: robots[0].handle: every robot needs its handle"), std::string::npos) << handle;
+  const std::string body = LoadError("body.yaml", std::string(kMinimal) +
+                                                      "disturbances:\n  - {body: robot3, at: 1, duration: 1}\n");
+  EXPECT_NE(body.find("body.yaml:6:12: disturbances[0].body: unknown body 'robot3' (known: payload, robot1 .. robot2)"),
+            std::string::npos)
+      << body;
+  const std::string check =
+      LoadError("check.yaml", std::string(kMinimal) + "failures: {fatal: [grip_lost, tipped]}\n");
+  EXPECT_NE(check.find("check.yaml:5:31: failures.fatal[1]: unknown check 'tipped'"), std::string::npos) << check;
+  const std::string terrain = LoadError("terrain.yaml", std::string(kMinimal) + "terrain: {kind: hills}\n");
+  EXPECT_NE(terrain.find("terrain.yaml:5:17: terrain.kind: unknown terrain 'hills'"), std::string::npos) << terrain;
+  const std::string reach = LoadError(
+      "reach.yaml", "robots:\n  - {preset: laikago, handle: [1, 0, 0], hand_offset: [0.9, 0, 0.3]}\n");
+  EXPECT_NE(reach.find("reach.yaml:2:55: robots[0].hand_offset: puts the hand"), std::string::npos) << reach;
+  const std::string empty = LoadError("empty.yaml", "");
+  EXPECT_NE(empty.find("empty.yaml: the scenario is empty"), std::string::npos) << empty;
+  try {
+    LoadScenarioFile("/nonexistent/dir/none.yaml");
+    ADD_FAILURE() << "no error for a missing file";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/none.yaml: cannot open"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ScenarioErrors, ErrorCarriesItsParts) {
+  try {
+    LoadScenarioText("name: x\nrobots: []\n", "parts.yaml");
+    ADD_FAILURE() << "no error for a team without robots";
+  } catch (const ScenarioError& e) {
+    EXPECT_EQ(e.file(), "parts.yaml");
+    EXPECT_EQ(e.line(), 2);
+    EXPECT_EQ(e.column(), 9);
+    EXPECT_EQ(e.key(), "robots");
+  }
+}
+
+}  // namespace
+}  // namespace caravan

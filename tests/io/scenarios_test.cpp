@@ -1,0 +1,137 @@
+// The paper's experiments (DESIGN §6), run in closed loop from the shipped scenario files, judged by
+// the outcome a user cares about. Thresholds come from the issue, never from a previous run.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "caravan/io/scenario.hpp"
+#include "caravan/sim/closed_loop.hpp"
+
+namespace caravan {
+namespace {
+
+namespace fs = std::filesystem;
+
+Scenario Shipped(const std::string& name) {
+  return LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / (name + ".yaml")).string());
+}
+
+// Watches every plant step independently of the failure checks.
+class Watch final : public RunObserver {
+ public:
+  void OnPlantStep(const PlantStepView& v) override {
+    const Plant& plant = v.plant;
+    const BodyState& payload = plant.state()[0];
+    if (first_) {
+      start_xy_ = payload.p.head<2>();
+      first_ = false;
+    }
+    max_payload_displacement_ = std::max(max_payload_displacement_, (payload.p.head<2>() - start_xy_).norm());
+    final_payload_ = payload.p;
+    for (size_t i = 0; i < plant.feet_W().size(); ++i) {
+      for (size_t f = 0; f < kNumFeet; ++f) {
+        if (!plant.contacts()[i][f]) continue;
+        const Vec3& p = plant.feet_W()[i][f];
+        for (const Ditch& d : plant.terrain().ditches) {
+          deepest_in_ditch_ = std::max(deepest_in_ditch_, d.Constraint(p.x(), p.y()));
+        }
+      }
+    }
+  }
+  double max_payload_displacement_ = 0.0;
+  double deepest_in_ditch_ = -1e9;  ///< > 0: some stance foot was inside a ditch
+  Vec3 final_payload_ = Vec3::Zero();
+
+ private:
+  bool first_ = true;
+  Vec2 start_xy_ = Vec2::Zero();
+};
+
+std::string Outcome(const RunSummary& s) {
+  if (!s.failure) return ToString(s.outcome);
+  return std::string(ToString(s.outcome)) + " (" + Describe(*s.failure) + ")";
+}
+
+long CountOf(const RunSummary& s, FailureCheck c) { return s.failure_counts[static_cast<size_t>(c)]; }
+
+TEST(Experiments, PushKeepsThePayloadWithin5cmAndNobodyFallsOrLetsGo) {
+  const Scenario s = Shipped("push");
+  ASSERT_FALSE(s.config.disturbances.empty());
+  ClosedLoop loop(s.config);
+  Watch watch;
+  const RunSummary sum = loop.Run(&watch);
+  EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << Outcome(sum);
+  EXPECT_DOUBLE_EQ(sum.simulated_time, s.config.duration);
+  EXPECT_LT(watch.max_payload_displacement_, 0.05);
+  EXPECT_EQ(CountOf(sum, FailureCheck::kFallen), 0);
+  EXPECT_EQ(CountOf(sum, FailureCheck::kGripLost), 0);
+  RecordProperty("max_payload_displacement_m", std::to_string(watch.max_payload_displacement_));
+  std::printf("push: max payload displacement %.4f m, outcome %s\n", watch.max_payload_displacement_,
+              Outcome(sum).c_str());
+}
+
+TEST(Experiments, DitchesNoStanceFootInADitchAndThePayloadCrossesTheField) {
+  const Scenario s = Shipped("ditches");
+  const auto& ditches = s.config.terrain.ditches;
+  ASSERT_EQ(ditches.size(), 12u);
+  double far_edge = -1e9;
+  for (const Ditch& d : ditches) far_edge = std::max(far_edge, -d.c / d.a + 0.5 * d.width);
+  ClosedLoop loop(s.config);
+  Watch watch;
+  const RunSummary sum = loop.Run(&watch);
+  EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << Outcome(sum);
+  EXPECT_EQ(CountOf(sum, FailureCheck::kFootInDitch), 0);
+  EXPECT_LE(watch.deepest_in_ditch_, 0.0) << "a stance foot was " << watch.deepest_in_ditch_ << " m inside a ditch";
+  EXPECT_GT(watch.final_payload_.x(), far_edge) << "the payload did not reach the far side (x = " << far_edge << ")";
+  std::printf("ditches: payload at x = %.3f (far edge %.3f), closest stance foot %.4f m from a ditch, %s\n",
+              watch.final_payload_.x(), far_edge, -watch.deepest_in_ditch_, Outcome(sum).c_str());
+}
+
+TEST(Experiments, RampTheTeamCarriesThePayloadToTheTopPlateau) {
+  const Scenario s = Shipped("ramp");
+  const auto* ramp = dynamic_cast<const RampTerrain*>(s.config.terrain.height.get());
+  ASSERT_NE(ramp, nullptr);
+  ClosedLoop loop(s.config);
+  Watch watch;
+  const RunSummary sum = loop.Run(&watch);
+  EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << Outcome(sum);
+  EXPECT_EQ(CountOf(sum, FailureCheck::kFallen), 0);
+  EXPECT_EQ(CountOf(sum, FailureCheck::kGripLost), 0);
+  // On the plateau: the ground under the payload within 5 % of the ramp's full height.
+  const double ground = ramp->Height(watch.final_payload_.x(), watch.final_payload_.y());
+  EXPECT_GE(ground - ramp->base(), 0.95 * ramp->H()) << "payload ended at x = " << watch.final_payload_.x();
+  std::printf("ramp: payload at x = %.3f over ground %.3f m (H = %.2f), %s\n", watch.final_payload_.x(), ground,
+              ramp->H(), Outcome(sum).c_str());
+}
+
+// 10 s at the commanded speed after the first second, mean speed error below 0.1 m/s, no failure.
+void ExpectCarriesAtTheCommandedSpeed(const std::string& name) {
+  const Scenario s = Shipped(name);
+  ASSERT_GE(s.config.duration - s.config.velocity_error_from, 10.0 - 1e-9);
+  ASSERT_NEAR(s.config.velocity_error_from, 1.0, 1e-12);
+  double speed = 0.0;
+  for (const auto& c : s.config.commands) speed = std::max(speed, std::hypot(c.command.vx, c.command.vy));
+  ASSERT_GE(speed, 0.3) << "a walking speed";
+  ClosedLoop loop(s.config);
+  const RunSummary sum = loop.Run();
+  EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << name << ": " << Outcome(sum);
+  EXPECT_DOUBLE_EQ(sum.simulated_time, s.config.duration);
+  EXPECT_LT(sum.velocity_error_mean, 0.1) << name;
+  for (int c = 0; c < kNumFailureChecks; ++c) {
+    EXPECT_EQ(sum.failure_counts[static_cast<size_t>(c)], 0) << ToString(static_cast<FailureCheck>(c));
+  }
+  std::printf("%s: mean payload speed error %.4f m/s (max %.4f) at %.2f m/s, %s\n", name.c_str(),
+              sum.velocity_error_mean, sum.velocity_error_max, speed, Outcome(sum).c_str());
+}
+
+TEST(Experiments, TrotCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("trot"); }
+TEST(Experiments, CrawlCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("crawl"); }
+TEST(Experiments, PronkCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("pronk"); }
+TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team3"); }
+TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team4"); }
+
+}  // namespace
+}  // namespace caravan

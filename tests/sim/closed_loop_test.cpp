@@ -1,0 +1,138 @@
+// The closed loop with the controller: rates are independent, the loop allocates nothing once warm,
+// model mismatch reaches only the plant, and the delay mode holds the standing input until the first
+// plan's solve time has passed.
+#include "caravan/sim/closed_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "caravan/model/presets.hpp"
+
+namespace {
+std::atomic<long> num_allocations{0};
+}  // namespace
+[[gnu::noinline]] void* operator new(std::size_t size) {
+  num_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
+[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace caravan {
+namespace {
+
+// Two Laikagos holding the Table-I beam, trotting in place.
+SimulationConfig TwoLaikagos(const Gait& gait = Gait::Trot()) {
+  SimulationConfig c;
+  std::string error;
+  const auto laikago = LoadRobotPreset("laikago", &error);
+  EXPECT_TRUE(laikago.has_value()) << error;
+  for (double x : {1.2, -1.2}) {
+    c.team.robots.push_back(*laikago);
+    HandAttachment h;
+    h.p_B0 = Vec3(x, 0.0, 0.0);
+    c.team.payload.handles.push_back(h);
+    c.gaits.emplace_back(gait);
+  }
+  c.commands = {CommandSegment{}};
+  c.payload_initial_position = Vec3(0.0, 0.0, laikago->nominal_height + laikago->hand_offset_B.z());
+  c.duration = 1.0;
+  return c;
+}
+
+class CountFrom final : public RunObserver {
+ public:
+  explicit CountFrom(double t0) : t0_(t0) {}
+  void OnPlantStep(const PlantStepView& v) override {
+    if (start_ < 0 && v.plant.time() >= t0_) start_ = num_allocations.load();
+    if (start_ >= 0) end_ = num_allocations.load();
+    ++rows_;
+  }
+  void OnMpcStep(const MpcStepView&) override { ++mpc_; }
+  long Allocations() const { return end_ - start_; }
+  long rows_ = 0, mpc_ = 0;
+
+ private:
+  double t0_;
+  long start_ = -1, end_ = -1;
+};
+
+TEST(ClosedLoop, RunsAtIndependentMpcAndPlantRates) {
+  SimulationConfig c = TwoLaikagos();
+  c.plant.rate = 500.0;
+  c.mpc_rate = 15.0;
+  ClosedLoop loop(c);
+  CountFrom counter(0.0);
+  const RunSummary s = loop.Run(&counter);
+  EXPECT_EQ(s.outcome, RunOutcome::kCompleted);
+  EXPECT_EQ(s.plant_steps, 501);  // t = 0, 2 ms, ..., 1 s
+  EXPECT_EQ(counter.rows_, 501);
+  EXPECT_EQ(s.mpc_steps, 15);
+  EXPECT_EQ(counter.mpc_, 15);
+  EXPECT_DOUBLE_EQ(s.simulated_time, 1.0);
+  EXPECT_GT(s.landings, 0);
+  EXPECT_LT(s.payload_max_displacement, 0.05);
+}
+
+TEST(ClosedLoop, AllocatesNothingPerStepOnceWarm) {
+  ClosedLoop loop(TwoLaikagos());
+  CountFrom counter(0.2);
+  const RunSummary s = loop.Run(&counter);
+  EXPECT_EQ(s.outcome, RunOutcome::kCompleted);
+  EXPECT_EQ(counter.Allocations(), 0) << "allocations between t = 0.2 s and the end of the run";
+}
+
+TEST(ClosedLoop, ModelMismatchReachesOnlyThePlant) {
+  SimulationConfig c = TwoLaikagos(Gait::Stand());
+  c.mismatch.payload_mass = 1.25 * c.team.payload.mass;
+  ClosedLoop loop(c);
+  EXPECT_EQ(loop.mpc().team().payload.mass, c.team.payload.mass);
+  EXPECT_EQ(loop.plant().team().payload.mass, 1.25 * c.team.payload.mass);
+  const RunSummary s = loop.Run();
+  EXPECT_EQ(s.outcome, RunOutcome::kCompleted);
+}
+
+TEST(ClosedLoop, DelayModeHoldsTheStandingInputUntilTheFirstPlanIsReady) {
+  SimulationConfig c = TwoLaikagos(Gait::Stand());
+  c.delay_by_solve_time = true;
+  c.duration = 0.3;
+  TeamState x;
+  std::vector<std::array<Vec3, kNumFeet>> feet;
+  TeamInput u0;
+  InitialTeamState(c, x, feet, u0);
+  class FirstRow final : public RunObserver {
+   public:
+    void OnPlantStep(const PlantStepView& v) override {
+      if (v.plant.step_index() == 0) applied_ = v.plant.applied();
+    }
+    TeamInput applied_;
+  } first;
+  ClosedLoop loop(c);
+  const RunSummary s = loop.Run(&first);
+  EXPECT_EQ(s.outcome, RunOutcome::kCompleted);
+  ASSERT_EQ(first.applied_.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    for (size_t f = 0; f < kNumFeet; ++f) EXPECT_LT((first.applied_[i].f_W[f] - u0[i].f_W[f]).norm(), 1e-9);
+    EXPECT_LT((first.applied_[i].f_h - u0[i].f_h).norm(), 1e-9);
+  }
+}
+
+TEST(ClosedLoop, RejectsInconsistentConfigurations) {
+  SimulationConfig c = TwoLaikagos();
+  c.gaits.pop_back();
+  EXPECT_THROW(ClosedLoop{c}, std::invalid_argument);
+  SimulationConfig d = TwoLaikagos();
+  d.mpc_rate = 2000.0;
+  EXPECT_THROW(ClosedLoop{d}, std::invalid_argument);
+  SimulationConfig e = TwoLaikagos();
+  e.mpc.ocp.horizon = 0;
+  EXPECT_THROW(ClosedLoop{e}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace caravan
