@@ -886,17 +886,17 @@ description: >-
 duration: 8.0
 plant_rate: 1000
 mpc:
-  # The paper's horizon (15 x 1/30 s), re-planned at 100 Hz with two SQP iterations per step (a step
-  # takes about 2 ms): at 30 Hz the plan reacts to the push late enough that the robots end up at
-  # the edge of their reach when it ends.
-  rate: 100
+  # The paper's rate and horizon (30 Hz, 15 x 1/30 s), with three SQP iterations per step (a step
+  # takes about 2.5 ms): with one, the plan catches up with the push too late and a stance leg ends
+  # beyond its reach when the push ends.
+  rate: 30
   horizon: 15
   dt: 0.0333333333333333
   # A 2 cm blend keeps the optimum off the reach limits (the plant allows 1 cm beyond them).
   penalty: {K: 1000.0, eps: 0.02}
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
-  sqp: {max_iterations: 2}
+  sqp: {max_iterations: 3}
 payload:
   mass: 16.0
   inertia: [1.6, 24.0, 1.6]
