@@ -5,6 +5,20 @@
 ///   min  sum_{k<N} ( 1/2 x'Q x + u'S x + 1/2 u'R u + q'x + r'u )_k + 1/2 x_N'Q_N x_N + q_N'x_N
 ///   s.t. x_{k+1} = A_k x_k + B_k u_k + b_k,   k = 0..N-1
 ///        x_0 = x0                                               (the measured state, (1b))
+///
+/// Multipliers (the convention of every back-end): lam_k belongs to the equality that defines x_k,
+/// with the Lagrangian
+///
+///   L = f + lam_0'(x0 - x_0) + sum_{k<N} lam_{k+1}'(A_k x_k + B_k u_k + b_k - x_{k+1}),
+///
+/// so that lam_k is the gradient of the optimal cost-to-go at x_k (lam_k = P_k x_k + p_k in the Riccati
+/// recursion) and the KKT conditions read
+///
+///   Q_k x_k + S_k'u_k + q_k + A_k'lam_{k+1} - lam_k = 0,   S_k x_k + R_k u_k + r_k + B_k'lam_{k+1} = 0,
+///   Q_N x_N + q_N - lam_N = 0,   plus the equalities.
+///
+/// Q and R are symmetric; every consumer reads only their lower triangles.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -19,9 +33,15 @@ struct OcpQpDims {
   std::vector<int> nx;  ///< N+1 entries
   std::vector<int> nu;  ///< N entries
   int horizon() const { return static_cast<int>(nu.size()); }
-  int num_variables() const;  ///< sum nx + sum nu
+  int num_variables() const;    ///< sum nx + sum nu
+  int num_constraints() const;  ///< sum nx (x_0 = x0 and the N dynamics)
+  /// True when nx has N+1 entries and every entry is >= 0.
+  bool IsValid() const;
   bool operator==(const OcpQpDims&) const = default;
 };
+
+/// Dimensions with the same nx and nu at every stage.
+OcpQpDims UniformDims(int horizon, int nx, int nu);
 
 struct OcpQp {
   OcpQpDims dims;
@@ -37,14 +57,22 @@ struct OcpQp {
 
   /// Allocates every block for `dims` and zeroes it (the only allocating call).
   void Resize(const OcpQpDims& dims);
+  /// Zeroes every block (keeps the sizes).
   void SetZero();
 };
 
+/// True when every block of `qp` has the size its `dims` prescribe. Otherwise false and, if
+/// `message` is given, a description naming the first offending block (e.g. "B[3] is 52x50, expected
+/// 52x52"). Does not allocate when the sizes agree.
+bool CheckSizes(const OcpQp& qp, std::string* message = nullptr);
+
 struct OcpQpSolution {
-  std::vector<VectorXd> x;    ///< [k <= N]
-  std::vector<VectorXd> u;    ///< [k < N]
-  std::vector<VectorXd> lam;  ///< [k <= N]: multiplier of x_k's defining equality (k = 0: of x_0 = x0)
+  std::vector<VectorXd> x;    ///< [k <= N]: nx[k]
+  std::vector<VectorXd> u;    ///< [k < N]: nu[k]
+  std::vector<VectorXd> lam;  ///< [k <= N]: nx[k], multiplier of x_k's defining equality (k = 0: of x_0 = x0)
   void Resize(const OcpQpDims& dims);
+  /// True when the vectors have the sizes of `dims`.
+  bool HasDims(const OcpQpDims& dims) const;
 };
 
 enum class QpStatus {
@@ -54,11 +82,13 @@ enum class QpStatus {
   kNonFinite,         ///< a NaN or Inf in the data or the result
   kSizeMismatch,
 };
+/// "success", "regularized", "not_positive_definite", "non_finite", "size_mismatch".
 const char* ToString(QpStatus status);
 inline bool Succeeded(QpStatus s) { return s == QpStatus::kSuccess || s == QpStatus::kRegularized; }
 
 /// Residuals of the KKT conditions of a candidate solution (infinity norms): stationarity with
-/// respect to x and u, and the equality constraints. Allocates; for tests and diagnostics.
+/// respect to x and u, and the equality constraints. Allocates; for tests and diagnostics. Both are
+/// +inf when the sizes of `qp` or `sol` are inconsistent.
 struct KktResidual {
   double stationarity = 0.0;
   double equality = 0.0;
@@ -67,6 +97,12 @@ KktResidual ComputeKktResidual(const OcpQp& qp, const OcpQpSolution& sol);
 
 /// The objective value at a candidate solution.
 double QpObjective(const OcpQp& qp, const OcpQpSolution& sol);
+
+/// Fills `qp` (resized to `dims`) with a random strictly convex stage-wise QP: stage Hessians
+/// [Q S'; S R] = F F'/n + 0.01 I with F standard normal (n = nx + nu), A = I + 0.1 normal/sqrt(nx)
+/// (I on the leading diagonal of a non-square A), B = normal/sqrt(nx), q, r, b, x0 standard normal.
+/// Dense blocks; seeded. For tests and benchmarks.
+void MakeRandomOcpQp(const OcpQpDims& dims, std::uint64_t seed, OcpQp& qp);
 
 /// Common interface of the QP back-ends. Setup() allocates; Solve() must not (Riccati).
 class OcpQpSolver {

@@ -1,35 +1,114 @@
 #pragma once
 /// Riccati-recursion back-end for OcpQp: a backward sweep of cost-to-go matrices and a forward
 /// roll-out. Allocation-free after Setup().
+///
+/// Backward sweep (P_N = Q_N, p_N = q_N), per stage with M = [B A] and the stage Hessian
+/// [R S; S' Q] over [u; x]:
+///   W = [R S; S' Q] + M'P_{k+1}M = [G H; H' Q+A'PA]   (G: nu x nu, H = S + B'PA: nu x nx),
+///   G = L L' (blocked Cholesky in place in W),  V = H'L^{-T},  P_k = Q + A'PA - V V',
+///   g_u = r + B'(P b + p),  l = L^{-1} g_u,  p_k = q + A'(P b + p) - V l.
+/// Forward: u_k = -L^{-T}(V'x_k + l) (= K x_k + k_ff with K = -G^{-1}H, k_ff = -G^{-1}g_u),
+/// x_{k+1} = A x + B u + b, lam_k = P_k x_k + p_k (lam_0 from the stationarity in x_0, so stage 0
+/// needs no P_0). When G is not positive definite, G + delta I is factored instead, delta =
+/// initial_regularization * 10^j for the smallest j that works (status kRegularized).
+///
+/// When A and B are block-sparse (Caravan: A is near the identity plus body blocks, many B columns
+/// touch few rows), SetSparsity() makes the products with P skip the zero blocks; every Solve checks
+/// that the data respects the pattern and falls back to the dense products at a stage where it
+/// does not (last_dense_fallbacks()).
+#include <vector>
+
 #include "caravan/qp/ocp_qp.hpp"
 
 namespace caravan {
 
 struct RiccatiSettings {
   double initial_regularization = 1e-9;  ///< first multiple of I tried when R + B'PB is not PD
-  double max_regularization = 1e3;
+  double max_regularization = 1e3;       ///< larger multiples are not tried: kNotPositiveDefinite
 };
+
+/// Where one stage's M_k = [B_k A_k] (nx[k+1] x (nu[k] + nx[k])) may be nonzero: its columns split
+/// into consecutive blocks, each zero outside its row ranges. No block straddles column nu[k] (the
+/// B|A boundary); a block without row ranges is entirely zero.
+struct StageSparsity {
+  struct RowRange {
+    int begin = 0;  ///< first row
+    int end = 0;    ///< one past the last row
+    bool operator==(const RowRange&) const = default;
+  };
+  struct ColumnBlock {
+    int begin = 0;               ///< first column of M
+    int end = 0;                 ///< one past the last column of M
+    std::vector<RowRange> rows;  ///< ascending, disjoint
+    bool operator==(const ColumnBlock&) const = default;
+  };
+  int rows = 0;                     ///< nx[k+1]
+  int nu = 0;                       ///< nu[k]
+  int nx = 0;                       ///< nx[k]
+  std::vector<ColumnBlock> blocks;  ///< ascending, covering columns 0..nu+nx-1
+  bool operator==(const StageSparsity&) const = default;
+};
+
+/// The dense pattern of an nx_next x (nu + nx) matrix [B A]: one block for B, one for A, all rows.
+StageSparsity DenseStageSparsity(int nx_next, int nu, int nx);
+
+/// A block pattern of the nonzeros of [B A] (B: nx_next x nu, A: nx_next x nx). Neighbouring
+/// columns share a block, and nearby row ranges merge, when the padded zeros cost fewer flops than
+/// one more small product.
+StageSparsity AnalyzeStageSparsity(const MatrixXd& B, const MatrixXd& A);
+
+/// True when `pattern` has the shape of [B A] and [B A] is zero outside it.
+bool SparsityCovers(const StageSparsity& pattern, const MatrixXd& B, const MatrixXd& A);
 
 class RiccatiSolver final : public OcpQpSolver {
  public:
   explicit RiccatiSolver(RiccatiSettings settings = {}) : settings_(settings) {}
+  /// Sizes the workspace for `dims` and resets the sparsity patterns to dense.
   void Setup(const OcpQpDims& dims) override;
+  /// Solves `qp` into `sol` (resized if its sizes differ from the dims of Setup()).
   QpStatus Solve(const OcpQp& qp, OcpQpSolution& sol) override;
   std::string Name() const override { return "riccati"; }
   /// Largest regularization added in the last Solve (0 if none).
   double last_regularization() const { return last_regularization_; }
 
+  /// Uses the block pattern of the nonzeros of `structure`'s A and B (AnalyzeStageSparsity per
+  /// stage) in later solves; `structure` should have a nonzero wherever later QPs may. Call after
+  /// Setup(); allocates. Returns false (and keeps the patterns) when the dims differ from Setup()'s.
+  bool SetSparsity(const OcpQp& structure);
+  /// Uses the given patterns ([k < N]); false (patterns kept) if a shape does not match the dims.
+  bool SetSparsity(const std::vector<StageSparsity>& patterns);
+  /// Back to dense products at every stage.
+  void ClearSparsity();
+  /// [k < N] the patterns in use.
+  const std::vector<StageSparsity>& sparsity() const { return pattern_; }
+  /// Stages of the last Solve whose A or B had a nonzero outside the pattern (solved densely).
+  int last_dense_fallbacks() const { return last_dense_fallbacks_; }
+
  private:
+  // Backward step of stage k: builds W_[k] from P_{k+1} (full symmetric) and p_{k+1}, factors it.
+  QpStatus BackwardStage(const OcpQp& qp, int k, const StageSparsity& pattern);
+  // W_[k](rows of `block`, columns [0, col_end)) += M(:, block)' * PM(:, [0, col_end)).
+  void AccumulateBlockRow(const OcpQp& qp, int k, const StageSparsity::ColumnBlock& block,
+                          int col_end, bool diagonal);
+
   RiccatiSettings settings_;
   OcpQpDims dims_;
   double last_regularization_ = 0.0;
+  int last_dense_fallbacks_ = 0;
+  std::vector<StageSparsity> pattern_;  ///< [k < N] block pattern of [B_k A_k]
+  std::vector<StageSparsity> dense_;    ///< [k < N] the dense pattern (fallback)
+  std::vector<unsigned char> used_dense_;  ///< [k < N] the last Solve fell back to dense_[k]
   // Workspace, sized in Setup().
-  std::vector<MatrixXd> P_;    ///< [k <= N] cost-to-go Hessian
-  std::vector<VectorXd> p_;    ///< [k <= N] cost-to-go gradient
-  std::vector<MatrixXd> K_;    ///< [k < N] feedback gains (nu x nx)
-  std::vector<VectorXd> kff_;  ///< [k < N] feedforward (nu)
-  std::vector<MatrixXd> PA_, PB_, G_, H_, Hfac_;
-  std::vector<VectorXd> Pb_, g_;
+  /// [k < N] (nu+nx) x (nu+nx), lower triangle: [G .; H' P_k] before, [L .; V P_k] after the
+  /// factorization (P_k symmetrized to both triangles; stage 0 keeps only G, L and H').
+  std::vector<MatrixXd> W_;
+  MatrixXd PN_;                ///< nx[N] x nx[N]: Q_N, both triangles
+  std::vector<VectorXd> p_;    ///< [k <= N] cost-to-go gradient (p_0 unused)
+  std::vector<VectorXd> kff_;  ///< [k < N] l = L^{-1} g_u (stage 0: g_u itself)
+  VectorXd PM_;                ///< storage of P_{k+1} M_k, nx[k+1] x (nu[k]+nx[k]) (largest stage)
+  VectorXd Pb_;                ///< nx[k+1]: P_{k+1} b_k + p_{k+1} (largest stage)
+  VectorXd gz_;                ///< nu[k]+nx[k]: [r; q] + M'Pb (largest stage)
+  MatrixXd panel_scratch_;     ///< (nu+nx) x 16: scratch of the blocked Cholesky (largest stage)
 };
 
 }  // namespace caravan
