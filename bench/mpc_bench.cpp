@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <string>
+#include <type_traits>
 
 #include "caravan/model/dynamics.hpp"
 #include "caravan/mpc/mpc.hpp"
@@ -86,6 +87,7 @@ void QpOnly(benchmark::State& state) {
   const OcpQp& qp = w.mpc->last_qp();
   Solver solver;
   solver.Setup(qp.dims);
+  if constexpr (std::is_same_v<Solver, RiccatiSolver>) solver.SetSparsity(qp);  // this QP's block pattern
   OcpQpSolution sol;
   sol.Resize(qp.dims);
   for (auto _ : state) {

@@ -209,6 +209,7 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   stats_.time_derivatives_ms = s.time_derivatives_ms;
   stats_.time_qp_ms = s.time_qp_ms;
   stats_.time_line_search_ms = s.time_line_search_ms;
+  stats_.qp_dense_fallbacks = s.qp_dense_fallbacks;
   if (s.status == SqpStatus::kQpFailed || s.status == SqpStatus::kNonFinite) {
     p.it = p.backup;
     stats_.used_previous_plan = true;

@@ -415,6 +415,28 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
   return cost;
 }
 
+void OcpProblem::FillStructure(OcpQp& qp) const {
+  const int N = horizon(), R = num_robots();
+  for (int k = 0; k < N; ++k) {
+    auto& A = qp.A[Z(k)];
+    auto& B = qp.B[Z(k)];
+    A.setZero();
+    B.setZero();
+    A.block<12, 12>(0, 0).setOnes();
+    for (int i = 1; i <= R; ++i) {
+      const int ox = RobotStateOffset(i), ou = RobotInputOffset(i);
+      A.block(ox, 0, 12, 12).setOnes();                  // robot on the payload
+      A.block(ox, ox, 12, kRobotStateDim).setOnes();     // robot on itself and its feet
+      A.block(ox + 12, ox + 12, 2 * kNumFeet, 2 * kNumFeet).diagonal().setOnes();  // feet hold
+      B.block(0, ou, 12, 12).setOnes();                   // payload on the robot's wrench
+      B.block(0, ou + kOcpHandForce, 12, 6).setOnes();
+      B.block(ox, ou, 12, 12).setOnes();                  // robot on its forces
+      B.block(ox, ou + kOcpHandForce, 12, 6).setOnes();
+      B.block(ox + 12, ou + kOcpLanding, 2 * kNumFeet, 2 * kNumFeet).diagonal().setOnes();  // landing
+    }
+  }
+}
+
 double OcpProblem::Cost(const OcpIterate& it) {
   double cost = 0.0;
   for (int k = 0; k <= horizon(); ++k) cost += StageCost(it, k, nullptr);

@@ -67,6 +67,13 @@ void SqpSolver::Setup(const OcpProblem& problem, const SqpSettings& settings) {
   problem.AllocateIterate(trial_);
   qp_solver_ = MakeQpSolver(settings.qp_backend);
   qp_solver_->Setup(problem.dims());
+  if (auto* riccati = dynamic_cast<RiccatiSolver*>(qp_solver_.get())) {
+    // The block pattern of the dynamics lets the recursion skip products with zero blocks.
+    OcpQp structure;
+    structure.Resize(problem.dims());
+    problem.FillStructure(structure);
+    riccati->SetSparsity(structure);
+  }
   nu_ = settings.merit_equality_weight;
 }
 
@@ -86,6 +93,9 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
     const auto t2 = Clock::now();
     stats.time_qp_ms += Ms(t1, t2);
     stats.qp_status = qs;
+    if (auto* riccati = dynamic_cast<RiccatiSolver*>(qp_solver_.get())) {
+      stats.qp_dense_fallbacks += riccati->last_dense_fallbacks();
+    }
     if (!Succeeded(qs)) {
       stats.status = qs == QpStatus::kNonFinite ? SqpStatus::kNonFinite : SqpStatus::kQpFailed;
       return stats;

@@ -131,6 +131,8 @@ TEST(Mpc, TouchdownAndStanceConstraintsHoldOnEveryPlan) {
       const MpcPlan& plan = mpc.Step(step / 30.0, x, feet);
       EXPECT_LT(mpc.stats().max_violation[static_cast<int>(ConstraintKind::kTouchdown)], 1e-9) << step;
       EXPECT_LT(mpc.stats().max_violation[static_cast<int>(ConstraintKind::kStance)], 1e-9) << step;
+      // The structural block pattern given to the Riccati solver covers every QP.
+      EXPECT_EQ(mpc.stats().qp_dense_fallbacks, 0) << step;
       for (const auto& feet_i : plan.next_touchdown) {
         for (const auto& td : feet_i) touchdowns += td.valid ? 1 : 0;
       }

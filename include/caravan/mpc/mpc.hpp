@@ -57,6 +57,7 @@ struct MpcStats {
   double time_line_search_ms = 0.0;
   double time_total_ms = 0.0;
   bool used_previous_plan = false;  ///< true when the step failed and the shifted plan was returned
+  int qp_dense_fallbacks = 0;       ///< QP stages solved without the block pattern (0 unless a bug)
 };
 
 class MpcProblem;  // the multiple-shooting problem and SQP workspace (ocp/, sqp/)

@@ -88,6 +88,8 @@ class OcpProblem {
   void RollOutFeet(OcpIterate& it) const;
   /// Builds the QP at `it` (Gauss-Newton Hessians; x_0 is fixed, qp.x0 = 0). Returns the cost.
   double Linearize(const OcpIterate& it, OcpQp& qp);
+  /// Ones wherever A_k, B_k may be nonzero for any contact schedule (for sparse back-ends).
+  void FillStructure(OcpQp& qp) const;
   /// Cost (tracking + regularization + penalties) at `it`.
   double Cost(const OcpIterate& it);
   /// l1 norm and max norm of the body dynamics defects at `it`.

@@ -48,6 +48,7 @@ struct SqpStats {
   double step_norm = 0.0;
   double alpha = 1.0;
   QpStatus qp_status = QpStatus::kSuccess;
+  int qp_dense_fallbacks = 0;  ///< Riccati stages whose A, B left the structural pattern (should be 0)
   double time_derivatives_ms = 0.0;
   double time_qp_ms = 0.0;
   double time_line_search_ms = 0.0;
