@@ -16,19 +16,7 @@
 #include <string>
 #include <vector>
 
-// Counting global allocator: proves that the per-step queries allocate nothing. Kept out of line so
-// that GCC does not pair an inlined free() with `new` at call sites (-Wmismatched-new-delete).
-namespace {
-std::atomic<long> num_allocations{0};
-}  // namespace
-
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  num_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "testing/counting_allocator.hpp"
 
 namespace caravan {
 namespace {
@@ -396,12 +384,12 @@ TEST(GaitSchedule, QueriesDoNotAllocate) {
   schedule.ChangeGait(5.7, Gait::Pronk());
   std::vector<ContactFlags> out;
   out.reserve(64);
-  const long before_probe = num_allocations.load();
+  const long before_probe = caravan::testing::AllocationCount();
   static std::vector<int> probe;  // escapes, so the compiler cannot elide the allocation
   probe.assign(100, 1);
-  ASSERT_GT(num_allocations.load(), before_probe);  // the counter works
+  ASSERT_GT(caravan::testing::AllocationCount(), before_probe);  // the counter works
 
-  const long before = num_allocations.load();
+  const long before = caravan::testing::AllocationCount();
   double sum = 0.0;
   for (int step = 0; step < 300; ++step) {
     const double t = -1.0 + 0.033 * step;
@@ -413,7 +401,7 @@ TEST(GaitSchedule, QueriesDoNotAllocate) {
              schedule.StanceProgressAt(f, t) + schedule.SwingProgressAt(f, t);
     }
   }
-  EXPECT_EQ(num_allocations.load(), before);
+  EXPECT_EQ(caravan::testing::AllocationCount(), before);
   EXPECT_TRUE(std::isfinite(sum));
 }
 

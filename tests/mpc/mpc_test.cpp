@@ -14,6 +14,7 @@ namespace caravan {
 namespace {
 
 using Feet = std::vector<std::array<Vec3, kNumFeet>>;
+volatile double benchmark_sink = 0.0;
 
 struct Loop {
   TeamDescription team;
@@ -194,6 +195,12 @@ TEST(Mpc, StepAllocatesNothingAfterWarmUp) {
   TeamState x = l.x;
   Feet feet = l.feet;
   for (int step = 0; step < 3; ++step) Advance(l, mpc.Step(step / 30.0, x, feet), x, feet);
+  // The counter sees Eigen's heap (it goes through malloc, not operator new).
+  ASSERT_GE(testing::CountAllocations([] {
+              Eigen::VectorXd v = Eigen::VectorXd::Ones(64);
+              benchmark_sink = v.sum();
+            }),
+            1);
   long allocations = 0;
   {
     testing::AllocationCounter counter;

@@ -12,16 +12,7 @@
 
 #include "caravan/model/presets.hpp"
 
-namespace {
-std::atomic<long> num_allocations{0};
-}  // namespace
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  num_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "testing/counting_allocator.hpp"
 
 namespace caravan {
 namespace {
@@ -49,8 +40,8 @@ class CountFrom final : public RunObserver {
  public:
   explicit CountFrom(double t0) : t0_(t0) {}
   void OnPlantStep(const PlantStepView& v) override {
-    if (start_ < 0 && v.plant.time() >= t0_) start_ = num_allocations.load();
-    if (start_ >= 0) end_ = num_allocations.load();
+    if (start_ < 0 && v.plant.time() >= t0_) start_ = caravan::testing::AllocationCount();
+    if (start_ >= 0) end_ = caravan::testing::AllocationCount();
     ++rows_;
   }
   void OnMpcStep(const MpcStepView&) override { ++mpc_; }

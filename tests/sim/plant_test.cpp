@@ -13,17 +13,7 @@
 
 #include "caravan/sim/failures.hpp"
 
-// Counting global allocator: proves that the plant step allocates nothing.
-namespace {
-std::atomic<long> num_allocations{0};
-}  // namespace
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  num_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "testing/counting_allocator.hpp"
 
 namespace caravan {
 namespace {
@@ -315,14 +305,14 @@ TEST(Plant, StepAndChecksDoNotAllocate) {
   FailureReport report;
   const FailureThresholds thresholds;
   plant.Step(u);
-  const long before = num_allocations.load();
+  const long before = caravan::testing::AllocationCount();
   for (int k = 0; k < 1000; ++k) {
     CheckFailures(plant.team(), plant.terrain(), thresholds, plant.time(), plant.state(), plant.feet_W(),
                   plant.contacts(), report);
     plant.SetTouchdownTarget(1, 0, Vec3(0.5, 0.1, 0.0), plant.time() + 0.1);
     plant.Step(u);
   }
-  EXPECT_EQ(num_allocations.load() - before, 0);
+  EXPECT_EQ(caravan::testing::AllocationCount() - before, 0);
 }
 
 TEST(Plant, RejectsInconsistentSetups) {

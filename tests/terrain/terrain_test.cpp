@@ -15,20 +15,7 @@
 #include <string>
 #include <vector>
 
-// Counting global allocator: Evaluate() must not allocate.
-namespace {
-bool g_count_allocations = false;
-int g_allocations = 0;
-}  // namespace
-
-// noinline: GCC 12 otherwise pairs the inlined malloc and free and warns (-Wmismatched-new-delete).
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "testing/counting_allocator.hpp"
 
 namespace caravan {
 namespace {
@@ -282,16 +269,14 @@ TEST(Terrain, EvaluateDoesNotAllocate) {
   const auto maps = AllKinds(rng);
   TerrainPoint point;
   double sum = 0.0;
-  g_allocations = 0;
-  g_count_allocations = true;
+  const caravan::testing::AllocationCounter counter;
   for (const auto& map : maps) {
     for (double x = -2.0; x < 2.0; x += 0.05) {
       map->Evaluate(x, 0.3 * x, point);
       sum += point.z + map->Height(x, -x);
     }
   }
-  g_count_allocations = false;
-  EXPECT_EQ(g_allocations, 0);
+  EXPECT_EQ(counter.count(), 0);
   EXPECT_TRUE(std::isfinite(sum));
 }
 

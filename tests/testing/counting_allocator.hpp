@@ -1,31 +1,96 @@
 #pragma once
-/// A global operator new that counts allocations while armed. Include in exactly one .cpp of a test
-/// executable (it defines the replaceable global allocation functions).
+/// Counting replacements of the global allocation functions -- operator new/delete and, with glibc,
+/// malloc and friends (Eigen's own allocations go through them) -- for the tests that prove a hot
+/// path allocates nothing. Include in exactly one .cpp of a test executable: it defines them.
 #include <atomic>
 #include <cstdlib>
 #include <new>
 
 namespace caravan::testing {
-inline std::atomic<bool> g_count_allocations{false};
 inline std::atomic<long> g_allocations{0};
+
+/// Allocations (operator new and C allocator calls) made by this process so far.
+inline long AllocationCount() { return g_allocations.load(std::memory_order_relaxed); }
 
 /// Counts the allocations made while alive.
 class AllocationCounter {
  public:
-  AllocationCounter() {
-    g_allocations = 0;
-    g_count_allocations = true;
-  }
-  ~AllocationCounter() { g_count_allocations = false; }
-  long count() const { return g_allocations.load(); }
+  AllocationCounter() : start_(AllocationCount()) {}
+  long count() const { return AllocationCount() - start_; }
+
+ private:
+  long start_;
 };
+
+/// Allocations while `f` runs.
+template <typename F>
+long CountAllocations(F&& f) {
+  const AllocationCounter counter;
+  f();
+  return counter.count();
+}
 }  // namespace caravan::testing
 
-// noinline: GCC 12 otherwise pairs the inlined malloc and free and warns (-Wmismatched-new-delete).
-[[gnu::noinline]] void* operator new(std::size_t size) {
-  if (caravan::testing::g_count_allocations.load()) caravan::testing::g_allocations.fetch_add(1);
+namespace {
+inline void Count() { caravan::testing::g_allocations.fetch_add(1, std::memory_order_relaxed); }
+}  // namespace
+
+#if defined(__GNUC__) && !defined(__clang__)
+// The replacement operator delete frees what the replacement operator new got from malloc.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
+void* operator new(std::size_t size) {
+  Count();
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
-[[gnu::noinline]] void operator delete(void* p) noexcept { std::free(p); }
-[[gnu::noinline]] void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  Count();
+  return std::malloc(size == 0 ? 1 : size);
+}
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  return operator new(size, std::nothrow);
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+#if defined(__GLIBC__)
+// Interpose the C allocator; operator new above counts itself, so malloc counts only when called
+// directly (Eigen's aligned_malloc) -- the counter cannot tell the two apart, which is fine.
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void* malloc(std::size_t size) {
+  Count();
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  Count();
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t size) {
+  Count();
+  return __libc_realloc(p, size);
+}
+void* aligned_alloc(std::size_t alignment, std::size_t size) {
+  Count();
+  return __libc_memalign(alignment, size);
+}
+void* memalign(std::size_t alignment, std::size_t size) {
+  Count();
+  return __libc_memalign(alignment, size);
+}
+int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
+  Count();
+  *out = __libc_memalign(alignment, size);
+  return *out == nullptr ? 12 /* ENOMEM */ : 0;
+}
+}
+#endif
+
