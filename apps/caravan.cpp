@@ -43,7 +43,26 @@ class CliObserver final : public caravan::RunObserver {
   CliObserver(caravan::RunWriter& writer, double duration)
       : writer_(writer), duration_(duration), tty_(isatty(STDERR_FILENO) == 1), start_(Clock::now()) {}
 
-  void OnMpcStep(const caravan::MpcStepView& view) override { writer_.OnMpcStep(view); }
+  /// After MPC step `step` (0-based), write the QP of the next SQP iteration to `prefix`_*.mtx/.json.
+  void ExportQpAt(caravan::Mpc* mpc, long step, std::string prefix) {
+    export_mpc_ = mpc;
+    export_step_ = step;
+    export_prefix_ = std::move(prefix);
+  }
+
+  void OnMpcStep(const caravan::MpcStepView& view) override {
+    writer_.OnMpcStep(view);
+    if (export_mpc_ != nullptr && mpc_steps_ == export_step_) {
+      const std::string error = export_mpc_->ExportCurrentQp(export_prefix_);
+      if (error.empty()) {
+        std::fprintf(stderr, "%scaravan: QP of MPC step %ld (t = %.3f s) written to %s_{H,g,E,e}.mtx and %s.json\n",
+                     tty_ ? "\n" : "", mpc_steps_, view.time, export_prefix_.c_str(), export_prefix_.c_str());
+      } else {
+        std::fprintf(stderr, "%scaravan: could not export the QP: %s\n", tty_ ? "\n" : "", error.c_str());
+      }
+    }
+    ++mpc_steps_;
+  }
 
   void OnPlantStep(const caravan::PlantStepView& view) override {
     writer_.OnPlantStep(view);
@@ -85,9 +104,13 @@ class CliObserver final : public caravan::RunObserver {
   Clock::time_point start_;
   Clock::time_point last_draw_{};
   double next_line_ = 0.0;
+  long mpc_steps_ = 0;
+  caravan::Mpc* export_mpc_ = nullptr;
+  long export_step_ = -1;
+  std::string export_prefix_;
 };
 
-int Run(const std::string& scenario_path, const std::string& out_dir) {
+int Run(const std::string& scenario_path, const std::string& out_dir, long export_qp_step) {
   caravan::Scenario scenario;
   // Everything is loaded and checked before the run folder exists.
   try {
@@ -119,6 +142,9 @@ int Run(const std::string& scenario_path, const std::string& out_dir) {
     std::cerr << "caravan: running " << scenario.name << " (" << scenario.source << ") for " << scenario.config.duration
               << " s into " << dir << "\n";
     CliObserver observer(writer, scenario.config.duration);
+    if (export_qp_step >= 0) {
+      observer.ExportQpAt(&loop->mpc(), export_qp_step, (fs::path(dir) / ("qp_step" + std::to_string(export_qp_step))).string());
+    }
     summary = loop->Run(&observer);
     observer.Done();
     writer.Finish(summary);
@@ -174,6 +200,11 @@ int main(int argc, char** argv) {
   run->add_option("scenario", scenario_path,
                   "Scenario YAML (or a run's config.json); without it the built-in default (the push)");
   run->add_option("--out,-o", out_dir, "Run folder (default runs/<scenario>-<timestamp>)");
+  long export_qp_step = -1;
+  run->add_option("--export-qp", export_qp_step,
+                  "After MPC step N (0-based), write the QP of the next SQP iteration as Matrix Market files "
+                  "(qp_stepN_H.mtx, _g, _E, _e) and qp_stepN.json into the run folder")
+      ->check(CLI::NonNegativeNumber);
   CLI::App* replay = app.add_subcommand("replay", "Write replay.html for a run folder");
   replay->add_option("run_dir", run_dir, "The run folder")->required();
   try {
@@ -186,7 +217,7 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitBadInput;
   }
-  if (run->parsed()) return Run(scenario_path, out_dir);
+  if (run->parsed()) return Run(scenario_path, out_dir, export_qp_step);
   if (replay->parsed()) return Replay(run_dir);
   return kExitBadInput;
 }

@@ -178,3 +178,39 @@ TEST_F(Cli, InterruptedRunKeepsWhatItWroteAndSaysSo) {
 }
 
 }  // namespace
+
+namespace {
+
+// `--export-qp N` writes the QP of MPC step N as Matrix Market files whose sizes agree with the
+// JSON's stage dimensions.
+TEST_F(Cli, ExportQpWritesMatrixMarketFilesOfTheStagewiseQp) {
+  const fs::path dir = FreshDir("export_qp");
+  const Result r = RunCli({"run", TestScenario("short_push.yaml"), "--out", dir.string(), "--export-qp", "3"});
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json meta = nlohmann::json::parse(ReadFile(dir / "qp_step3.json"));
+  long n = 0;
+  for (long v : meta["nx"].get<std::vector<long>>()) n += v;
+  for (long v : meta["nu"].get<std::vector<long>>()) n += v;
+  EXPECT_EQ(meta["num_variables"].get<long>(), n);
+  for (const char* m : {"H", "g", "E", "e"}) {
+    std::istringstream in(ReadFile(dir / (std::string("qp_step3_") + m + ".mtx")));
+    std::string banner;
+    std::getline(in, banner);
+    EXPECT_EQ(banner.rfind("%%MatrixMarket matrix", 0), 0u) << m;
+    std::string line;
+    while (std::getline(in, line) && !line.empty() && line[0] == '%') {
+    }
+    std::istringstream size(line);
+    long rows = 0, cols = 0;
+    size >> rows >> cols;
+    const long expected_rows = (m[0] == 'E' || m[0] == 'e') ? meta["num_constraints"].get<long>() : n;
+    EXPECT_EQ(rows, expected_rows) << m;
+    EXPECT_EQ(cols, (m[0] == 'H' || m[0] == 'E') ? n : 1) << m;
+  }
+  // A negative step is bad input: nothing is written.
+  const fs::path bad = FreshDir("export_qp_bad");
+  EXPECT_EQ(RunCli({"run", TestScenario("short_push.yaml"), "--out", bad.string(), "--export-qp", "-2"}).exit_code, 2);
+  EXPECT_FALSE(fs::exists(bad));
+}
+
+}  // namespace
