@@ -1,6 +1,7 @@
-// MPC step benchmarks: the closed loop (a perfect plant stepping the model along the plan) is run
-// to a warm-started trotting state, then one MPC step, and the QP back-ends alone on that QP, are
-// timed for robots x horizon.
+// MPC step benchmarks: the closed loop (a perfect plant stepping the model along the plan, the team
+// trotting at 0.3 m/s) is run to a warm-started state; then each timed iteration is one MPC step of
+// the running loop (the plant's interval between steps is not timed). The QP back-ends are timed
+// alone on the QP of that state. Robots x horizon.
 #include <benchmark/benchmark.h>
 
 #include <fstream>
@@ -66,12 +67,21 @@ WarmLoop MakeWarmLoop(int robots, int horizon) {
 void MpcStep(benchmark::State& state) {
   const int robots = static_cast<int>(state.range(0)), horizon = static_cast<int>(state.range(1));
   WarmLoop w = MakeWarmLoop(robots, horizon);
+  const TeamDescription& team = w.mpc->team();
+  TeamState xn(w.x.size());
   double deriv = 0.0, qp = 0.0, ls = 0.0;
   for (auto _ : state) {
-    w.mpc->Step(w.t, w.x, w.feet);  // same measurement: the warm start is the converging plan
+    const MpcPlan& plan = w.mpc->Step(w.t, w.x, w.feet);
+    state.PauseTiming();
+    // The closed loop goes on: a perfect plant follows the plan for one interval.
     deriv += w.mpc->stats().time_derivatives_ms;
     qp += w.mpc->stats().time_qp_ms;
     ls += w.mpc->stats().time_line_search_ms;
+    DiscreteStep(team, plan.dt, w.x, plan.u[0], plan.contacts[0], xn);
+    w.x = xn;
+    for (size_t i = 0; i < w.feet.size(); ++i) w.feet[i] = plan.feet_W[1][i];
+    w.t += plan.dt;
+    state.ResumeTiming();
   }
   const double n = static_cast<double>(state.iterations());
   state.counters["derivatives_ms"] = deriv / n;
