@@ -48,72 +48,73 @@ Vec3 HandPosition(const TeamDescription& team, int robot, const BodyState& x0, c
   return x0.p + x0.q * Handle(team, robot).p_B0 - xi.p;
 }
 
+namespace {
+
+// (2a), (2b): robot i's accelerations, with an optional extra wrench about its CoM (world frame).
+BodyAcceleration RobotAcceleration(const TeamDescription& team, int i, const BodyState& x0,
+                                   const BodyState& xi, const RobotInput& ui, const ContactFlags& s,
+                                   const Vec3& extra_force_W, const Vec3& extra_torque_W) {
+  const auto& robot = Robot(team, i);
+  const Vec3 r_h = HandPosition(team, i, x0, xi);
+  BodyAcceleration acc;
+  acc.a = (RobotForceW(ui, s) + extra_force_W) / robot.mass + team.gravity;  // (2a)
+  acc.wdot = robot.inertia.ldlt().solve(                                     // (2b)
+      -xi.w.cross(robot.inertia * xi.w) + xi.q.conjugate() * (RobotTorqueW(ui, s, r_h) + extra_torque_W));
+  return acc;
+}
+
+// (3a), (3b): the payload's accelerations under the hands' reactions and an optional extra wrench.
+BodyAcceleration PayloadAcceleration(const TeamDescription& team, const TeamState& x, const TeamInput& u,
+                                     const Vec3& extra_force_W, const Vec3& extra_torque_W) {
+  const auto& pl = team.payload;
+  const BodyState& x0 = x[0];
+  Vec3 f_W = Vec3::Zero();  // sum of the hand wrenches, as they act on the robots
+  Vec3 tau_W = Vec3::Zero();
+  for (int i = 1; i <= team.num_robots(); ++i) {
+    const RobotInput& ui = u[static_cast<size_t>(i - 1)];
+    f_W += ui.f_h;
+    tau_W += ui.tau_h + (x0.q * Handle(team, i).p_B0).cross(ui.f_h);
+  }
+  BodyAcceleration acc;
+  acc.a = (extra_force_W - f_W) / pl.mass + team.gravity;  // (3a)
+  acc.wdot = pl.inertia.ldlt().solve(                      // (3b)
+      -x0.w.cross(pl.inertia * x0.w) + x0.q.conjugate() * (extra_torque_W - tau_W));
+  return acc;
+}
+
+// (4a)-(4d): velocities first, then positions with the new velocities.
+void LieEulerStep(const BodyState& x, const BodyAcceleration& acc, double dt, BodyState& x_next) {
+  x_next.v = x.v + dt * acc.a;            // (4c)
+  x_next.w = x.w + dt * acc.wdot;         // (4d)
+  x_next.p = x.p + dt * x_next.v;         // (4a)
+  x_next.q = LieStep(x.q, x_next.w, dt);  // (4b)
+}
+
+}  // namespace
+
 void ContinuousDynamics(const TeamDescription& team, const TeamState& x, const TeamInput& u,
                         const TeamContacts& contacts, std::vector<BodyAcceleration>& acc,
                         const std::vector<Vec3>* extra_force_W, const std::vector<Vec3>* extra_torque_W) {
-  const int num_robots = team.num_robots();
-  const auto& pl = team.payload;
-  const BodyState& x0 = x[0];
-  Vec3 f0_W = Vec3::Zero();  // sum of wrenches on the payload, world frame
-  Vec3 tau0_W = Vec3::Zero();
-  for (int i = 1; i <= num_robots; ++i) {
-    const auto& robot = Robot(team, i);
-    const BodyState& xi = x[static_cast<size_t>(i)];
-    const RobotInput& ui = u[static_cast<size_t>(i - 1)];
-    const ContactFlags& s = contacts[static_cast<size_t>(i - 1)];
-    const Vec3 r_h = HandPosition(team, i, x0, xi);
-    Vec3 force = RobotForceW(ui, s);
-    Vec3 torque = RobotTorqueW(ui, s, r_h);
-    if (extra_force_W) force += (*extra_force_W)[static_cast<size_t>(i)];
-    if (extra_torque_W) torque += (*extra_torque_W)[static_cast<size_t>(i)];
-    BodyAcceleration& ai = acc[static_cast<size_t>(i)];
-    ai.a = force / robot.mass + team.gravity;  // (2a)
-    ai.wdot = robot.inertia.ldlt().solve(      // (2b)
-        -xi.w.cross(robot.inertia * xi.w) + xi.q.conjugate() * torque);
-    f0_W += ui.f_h;
-    tau0_W += ui.tau_h + (x0.q * Handle(team, i).p_B0).cross(ui.f_h);
+  auto extra = [](const std::vector<Vec3>* v, int body) {
+    return v ? (*v)[static_cast<size_t>(body)] : Vec3::Zero().eval();
+  };
+  for (int i = 1; i <= team.num_robots(); ++i) {
+    acc[static_cast<size_t>(i)] = RobotAcceleration(
+        team, i, x[0], x[static_cast<size_t>(i)], u[static_cast<size_t>(i - 1)],
+        contacts[static_cast<size_t>(i - 1)], extra(extra_force_W, i), extra(extra_torque_W, i));
   }
-  Vec3 force0 = -f0_W;
-  Vec3 torque0 = -tau0_W;
-  if (extra_force_W) force0 += (*extra_force_W)[0];
-  if (extra_torque_W) torque0 += (*extra_torque_W)[0];
-  acc[0].a = force0 / pl.mass + team.gravity;  // (3a)
-  acc[0].wdot = pl.inertia.ldlt().solve(       // (3b)
-      -x0.w.cross(pl.inertia * x0.w) + x0.q.conjugate() * torque0);
+  acc[0] = PayloadAcceleration(team, x, u, extra(extra_force_W, 0), extra(extra_torque_W, 0));
 }
 
 void DiscreteStep(const TeamDescription& team, double dt, const TeamState& x, const TeamInput& u,
                   const TeamContacts& contacts, TeamState& x_next) {
-  const int num_robots = team.num_robots();
-  const auto& pl = team.payload;
-  const BodyState& x0 = x[0];
-  Vec3 f0_W = Vec3::Zero();
-  Vec3 tau0_W = Vec3::Zero();
-  for (int i = 1; i <= num_robots; ++i) {
-    const auto& robot = Robot(team, i);
-    const BodyState& xi = x[static_cast<size_t>(i)];
-    const RobotInput& ui = u[static_cast<size_t>(i - 1)];
-    const ContactFlags& s = contacts[static_cast<size_t>(i - 1)];
-    const Vec3 r_h = HandPosition(team, i, x0, xi);
-    const Vec3 a = RobotForceW(ui, s) / robot.mass + team.gravity;  // (2a)
-    const Vec3 wdot = robot.inertia.ldlt().solve(                   // (2b)
-        -xi.w.cross(robot.inertia * xi.w) + xi.q.conjugate() * RobotTorqueW(ui, s, r_h));
-    BodyState& xn = x_next[static_cast<size_t>(i)];
-    xn.v = xi.v + dt * a;            // (4c)
-    xn.w = xi.w + dt * wdot;         // (4d)
-    xn.p = xi.p + dt * xn.v;         // (4a)
-    xn.q = LieStep(xi.q, xn.w, dt);  // (4b)
-    f0_W += ui.f_h;
-    tau0_W += ui.tau_h + (x0.q * Handle(team, i).p_B0).cross(ui.f_h);
+  const Vec3 zero = Vec3::Zero();
+  for (int i = 1; i <= team.num_robots(); ++i) {
+    const auto k = static_cast<size_t>(i);
+    LieEulerStep(x[k], RobotAcceleration(team, i, x[0], x[k], u[k - 1], contacts[k - 1], zero, zero), dt,
+                 x_next[k]);
   }
-  const Vec3 a0 = -f0_W / pl.mass + team.gravity;  // (3a)
-  const Vec3 w0dot = pl.inertia.ldlt().solve(      // (3b)
-      -x0.w.cross(pl.inertia * x0.w) - x0.q.conjugate() * tau0_W);
-  BodyState& x0n = x_next[0];
-  x0n.v = x0.v + dt * a0;            // (4c)
-  x0n.w = x0.w + dt * w0dot;         // (4d)
-  x0n.p = x0.p + dt * x0n.v;         // (4a)
-  x0n.q = LieStep(x0.q, x0n.w, dt);  // (4b)
+  LieEulerStep(x[0], PayloadAcceleration(team, x, u, zero, zero), dt, x_next[0]);
 }
 
 void DiscreteStepWithJacobians(const TeamDescription& team, double dt, const TeamState& x, const TeamInput& u,

@@ -67,8 +67,6 @@ inline Mat32 FootTangent(const TerrainPoint& tp) {
   return t;
 }
 
-inline Vec3 Lift(const Eigen::Matrix<double, 2, 1>& row2) { return Vec3(row2.x(), row2.y(), 0.0); }
-
 }  // namespace
 
 const char* ToString(ConstraintKind kind) {
@@ -101,7 +99,6 @@ void OcpProblem::Setup(const TeamDescription& team, const Terrain& terrain, cons
   x_next_.assign(Z(R + 1), BodyState{});
   u_paper_.assign(Z(R), RobotInput{});
   jac_.Resize(R);
-  region_choice_.assign(Z(kNumFeet), -1);
   rows_scratch_.resize(3, std::max(nx, nu));
 }
 
@@ -330,7 +327,6 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
       }
     }
   }
-  (void)Lift;
   return cost;
 }
 

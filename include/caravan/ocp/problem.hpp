@@ -119,7 +119,6 @@ class OcpProblem {
   TeamState x_next_;
   TeamInput u_paper_;
   StepJacobians jac_;
-  std::vector<int> region_choice_;  // scratch
   Eigen::Matrix<double, 3, Eigen::Dynamic> rows_scratch_;  // 3 x max(nx, nu)
 };
 
