@@ -17,21 +17,16 @@
 #include <thread>
 #include <vector>
 
+#include "testing/scratch_dir.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
 // This process's scratch folder; removed at the end when every test passed (kept for a look otherwise).
-fs::path ScratchRoot() {
-  return fs::path(::testing::TempDir()) / ("caravan_cli_test_" + std::to_string(getpid()));
-}
-class RemoveScratch final : public ::testing::Environment {
- public:
-  void TearDown() override {
-    if (::testing::UnitTest::GetInstance()->Passed()) fs::remove_all(ScratchRoot());
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+const fs::path kScratchRoot = caravan::testing::AddScratchRoot("caravan_cli_test_");
+using caravan::testing::ReadFile;
+using caravan::testing::TestScenario;
 
 const fs::path kCli = fs::path(CARAVAN_BINARY_DIR) / "apps" / "caravan";
 
@@ -40,19 +35,8 @@ struct Result {
   std::string out;  // stdout and stderr
 };
 
-fs::path FreshDir(const std::string& name) {
-  const fs::path dir = ScratchRoot() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir.parent_path());
-  return dir;
-}
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+// A path in the scratch folder where nothing exists yet: the tool creates the run folder itself.
+fs::path FreshDir(const std::string& name) { return caravan::testing::VacantPath(kScratchRoot, name); }
 
 Result RunCli(const std::vector<std::string>& args) {
   std::string cmd = kCli.string();
@@ -66,10 +50,6 @@ Result RunCli(const std::vector<std::string>& args) {
   const int status = pclose(p);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
-}
-
-std::string TestScenario(const std::string& name) {
-  return (fs::path(CARAVAN_SOURCE_DIR) / "tests" / "scenarios" / name).string();
 }
 
 class Cli : public ::testing::Test {

@@ -15,6 +15,7 @@
 
 #include "caravan/io/scenario.hpp"
 #include "caravan/sim/closed_loop.hpp"
+#include "testing/scratch_dir.hpp"
 
 namespace caravan {
 namespace {
@@ -22,34 +23,11 @@ namespace {
 namespace fs = std::filesystem;
 
 // This process's scratch folder; removed at the end when every test passed (kept for a look otherwise).
-fs::path ScratchRoot() {
-  return fs::path(::testing::TempDir()) / ("caravan_run_writer_test_" + std::to_string(getpid()));
-}
-class RemoveScratch final : public ::testing::Environment {
- public:
-  void TearDown() override {
-    if (::testing::UnitTest::GetInstance()->Passed()) fs::remove_all(ScratchRoot());
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+const fs::path kScratchRoot = testing::AddScratchRoot("caravan_run_writer_test_");
+using testing::ReadFile;
+using testing::TestScenario;
 
-std::string TestScenario(const std::string& name) {
-  return (fs::path(CARAVAN_SOURCE_DIR) / "tests" / "scenarios" / name).string();
-}
-
-fs::path FreshDir(const std::string& name) {
-  const fs::path dir = ScratchRoot() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+fs::path FreshDir(const std::string& name) { return testing::FreshDir(kScratchRoot, name); }
 
 std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> lines;

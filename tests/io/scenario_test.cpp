@@ -12,22 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "testing/scratch_dir.hpp"
+
 namespace caravan {
 namespace {
 
 namespace fs = std::filesystem;
 
 // This process's scratch folder; removed at the end when every test passed (kept for a look otherwise).
-fs::path ScratchRoot() {
-  return fs::path(::testing::TempDir()) / ("caravan_scenario_test_" + std::to_string(getpid()));
-}
-class RemoveScratch final : public ::testing::Environment {
- public:
-  void TearDown() override {
-    if (::testing::UnitTest::GetInstance()->Passed()) fs::remove_all(ScratchRoot());
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
+const fs::path kScratchRoot = testing::AddScratchRoot("caravan_scenario_test_");
 
 std::vector<fs::path> ShippedScenarios() {
   std::vector<fs::path> files;
@@ -40,7 +33,7 @@ std::vector<fs::path> ShippedScenarios() {
 
 // Writes `text` to a file named `name` in a fresh folder and loads it; returns the error message.
 std::string LoadError(const std::string& name, const std::string& text, std::string* path_out = nullptr) {
-  const fs::path dir = ScratchRoot();
+  const fs::path dir = kScratchRoot;
   fs::create_directories(dir);
   const fs::path path = dir / name;
   std::ofstream(path) << text;

@@ -6,44 +6,16 @@
 
 #include <Eigen/Eigenvalues>
 #include <limits>
-#include <random>
 #include <set>
+
+#include "testing/qp_fixtures.hpp"
 
 namespace caravan {
 namespace {
 
-OcpQpDims VaryingDims() {
-  OcpQpDims dims;
-  dims.nx = {3, 5, 2, 6, 4};
-  dims.nu = {2, 0, 4, 3};
-  return dims;
-}
-
-OcpQpSolution RandomSolution(const OcpQpDims& dims, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  OcpQpSolution s;
-  s.Resize(dims);
-  for (auto* vs : {&s.x, &s.u, &s.lam}) {
-    for (VectorXd& v : *vs) {
-      for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = normal(rng);
-    }
-  }
-  return s;
-}
-
-// Picks x0, b, q, r, q_N so that `star` satisfies the KKT conditions of ocp_qp.hpp.
-void ImposeOptimum(const OcpQpSolution& star, OcpQp& qp) {
-  const int N = qp.dims.horizon();
-  qp.x0 = star.x[0];
-  for (int k = 0; k < N; ++k) {
-    qp.b[k] = star.x[k + 1] - qp.A[k] * star.x[k] - qp.B[k] * star.u[k];
-    qp.q[k] = star.lam[k] - qp.Q[k] * star.x[k] - qp.S[k].transpose() * star.u[k] -
-              qp.A[k].transpose() * star.lam[k + 1];
-    qp.r[k] = -(qp.S[k] * star.x[k] + qp.R[k] * star.u[k] + qp.B[k].transpose() * star.lam[k + 1]);
-  }
-  qp.q[N] = star.lam[N] - qp.Q[N] * star.x[N];
-}
+using testing::ImposeOptimum;
+using testing::RandomSolution;
+using testing::VaryingDims;
 
 TEST(OcpQpTest, ResizeGivesZeroBlocksOfTheStageSizes) {
   const OcpQpDims dims = VaryingDims();

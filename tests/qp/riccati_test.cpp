@@ -7,12 +7,16 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <random>
 
 #include "caravan/qp/sparse_kkt.hpp"
+#include "testing/qp_fixtures.hpp"
 
 namespace caravan {
 namespace {
+
+using testing::ImposeOptimum;
+using testing::RandomSolution;
+using testing::VaryingDims;
 
 // Stacked |a - b|_inf / max(1, |b|_inf) over x, u and lam.
 double RelativeDifference(const OcpQpSolution& a, const OcpQpSolution& b) {
@@ -71,32 +75,6 @@ std::vector<Case> RandomCases() {
   cases.push_back({"varying nx and nu with nu = 0 stages", varying});
   cases.push_back({"two robots, N = 15", UniformDims(15, 52, 52)});
   return cases;
-}
-
-// Chooses x*, u*, lam* and picks x0, b, q, r, q_N so that they satisfy the KKT conditions.
-void ImposeOptimum(const OcpQpSolution& star, OcpQp& qp) {
-  const int N = qp.dims.horizon();
-  qp.x0 = star.x[0];
-  for (int k = 0; k < N; ++k) {
-    qp.b[k] = star.x[k + 1] - qp.A[k] * star.x[k] - qp.B[k] * star.u[k];
-    qp.q[k] = star.lam[k] - qp.Q[k] * star.x[k] - qp.S[k].transpose() * star.u[k] -
-              qp.A[k].transpose() * star.lam[k + 1];
-    qp.r[k] = -(qp.S[k] * star.x[k] + qp.R[k] * star.u[k] + qp.B[k].transpose() * star.lam[k + 1]);
-  }
-  qp.q[N] = star.lam[N] - qp.Q[N] * star.x[N];
-}
-
-OcpQpSolution RandomSolution(const OcpQpDims& dims, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  OcpQpSolution s;
-  s.Resize(dims);
-  for (auto* vs : {&s.x, &s.u, &s.lam}) {
-    for (VectorXd& v : *vs) {
-      for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = normal(rng);
-    }
-  }
-  return s;
 }
 
 TEST(RiccatiTest, RiccatiMatchesSparseKktOnRandomStagewiseQp) {
@@ -384,9 +362,7 @@ TEST(RiccatiTest, SparsityPatternCoversStructureAndGivesTheDenseSolution) {
 }
 
 TEST(RiccatiTest, SparsityPatternOfVaryingStagesWithZeroColumns) {
-  OcpQpDims dims;
-  dims.nx = {3, 5, 2, 6, 4};
-  dims.nu = {2, 0, 4, 3};
+  const OcpQpDims dims = VaryingDims();
   OcpQp qp;
   MakeRandomOcpQp(dims, 700, qp);
   qp.B[2].col(1).setZero();   // an input that acts on nothing

@@ -7,35 +7,18 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <random>
 #include <sstream>
 
 #include <unistd.h>
 
 #include "caravan/qp/riccati.hpp"
+#include "testing/qp_fixtures.hpp"
 
 namespace caravan {
 namespace {
 
-OcpQpDims VaryingDims() {
-  OcpQpDims dims;
-  dims.nx = {3, 5, 2, 6, 4};
-  dims.nu = {2, 0, 4, 3};
-  return dims;
-}
-
-OcpQpSolution RandomSolution(const OcpQpDims& dims, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal;
-  OcpQpSolution s;
-  s.Resize(dims);
-  for (auto* vs : {&s.x, &s.u, &s.lam}) {
-    for (VectorXd& v : *vs) {
-      for (Eigen::Index i = 0; i < v.size(); ++i) v[i] = normal(rng);
-    }
-  }
-  return s;
-}
+using testing::RandomSolution;
+using testing::VaryingDims;
 
 // z = [x_0, u_0, ..., x_N] and y = [lam_0, ..., lam_N] of a stage-wise solution.
 void Flatten(const SparseQp& sp, const OcpQpSolution& sol, VectorXd& z, VectorXd& y) {
