@@ -15,29 +15,10 @@ namespace {
 
 OcpQpDims TeamDims(int robots, int horizon) { return UniformDims(horizon, 12 + 20 * robots, 26 * robots); }
 
-// Caravan-like pattern for R robots: payload (12 states) and robots (20 states each); A is the
-// identity plus a dense block per body; hand wrenches (6 per robot) touch the payload and their
-// robot, contact forces (12) the robot's velocity rows, foot inputs (8) the robot's foot rows.
+// A Caravan-like block-sparse QP (see MakeRandomTeamLikeOcpQp).
 OcpQp StructuredQp(int robots, int horizon, std::uint64_t seed) {
-  const OcpQpDims dims = TeamDims(robots, horizon);
-  const int nx = dims.nx[0], nu = dims.nu[0];
   OcpQp qp;
-  MakeRandomOcpQp(dims, seed, qp);
-  for (int k = 0; k < horizon; ++k) {
-    MatrixXd A = MatrixXd::Identity(nx, nx);
-    MatrixXd B = MatrixXd::Zero(nx, nu);
-    A.topLeftCorner(12, 12) += 0.05 * qp.A[k].topLeftCorner(12, 12);
-    B.block(0, 0, 12, 6 * robots) = qp.B[k].block(0, 0, 12, 6 * robots);
-    for (int i = 0; i < robots; ++i) {
-      const int row = 12 + 20 * i, hand = 6 * i, grf = 6 * robots + 20 * i;
-      A.block(row, row, 20, 20) += 0.05 * qp.A[k].block(row, row, 20, 20);
-      B.block(row, hand, 12, 6) = qp.B[k].block(row, hand, 12, 6);
-      B.block(row + 6, grf, 6, 12) = qp.B[k].block(row + 6, grf, 6, 12);
-      B.block(row + 12, grf + 12, 8, 8).diagonal().setConstant(0.1);
-    }
-    qp.A[k] = A;
-    qp.B[k] = B;
-  }
+  MakeRandomTeamLikeOcpQp(robots, horizon, seed, qp);
   return qp;
 }
 

@@ -251,4 +251,27 @@ void MakeRandomOcpQp(const OcpQpDims& dims, std::uint64_t seed, OcpQp& qp) {
   qp.x0 = randn(dims.nx[0], 1);
 }
 
+void MakeRandomTeamLikeOcpQp(int robots, int horizon, std::uint64_t seed, OcpQp& qp) {
+  const int nx = 12 + 20 * robots, nu = 26 * robots;
+  OcpQpDims dims;
+  dims.nx.assign(static_cast<size_t>(horizon + 1), nx);
+  dims.nu.assign(static_cast<size_t>(horizon), nu);
+  MakeRandomOcpQp(dims, seed, qp);
+  for (size_t k = 0; k < static_cast<size_t>(horizon); ++k) {
+    MatrixXd A = MatrixXd::Identity(nx, nx);
+    MatrixXd B = MatrixXd::Zero(nx, nu);
+    A.topLeftCorner(12, 12) += 0.05 * qp.A[k].topLeftCorner(12, 12);
+    B.block(0, 0, 12, 6 * robots) = qp.B[k].block(0, 0, 12, 6 * robots);
+    for (int i = 0; i < robots; ++i) {
+      const int row = 12 + 20 * i, hand = 6 * i, grf = 6 * robots + 20 * i;
+      A.block(row, row, 20, 20) += 0.05 * qp.A[k].block(row, row, 20, 20);
+      B.block(row, hand, 12, 6) = qp.B[k].block(row, hand, 12, 6);
+      B.block(row + 6, grf, 6, 12) = qp.B[k].block(row + 6, grf, 6, 12);
+      B.block(row + 12, grf + 12, 8, 8).diagonal().setConstant(0.1);
+    }
+    qp.A[k] = A;
+    qp.B[k] = B;
+  }
+}
+
 }  // namespace caravan

@@ -297,28 +297,10 @@ TEST(RiccatiTest, MismatchedSizesGiveSizeMismatchStatus) {
   EXPECT_TRUE(wrong.HasDims(dims));
 }
 
-// A Caravan-like QP for R robots: payload (12 states) and robots (20 states each), A the identity
-// plus a dense block per body, B with hand wrenches touching the payload and the robot, contact
-// forces touching the robot's velocity rows, and foot inputs touching the foot rows.
+// A Caravan-like block-sparse QP (see MakeRandomTeamLikeOcpQp).
 OcpQp StructuredQp(int robots, int horizon, std::uint64_t seed) {
-  const int nx = 12 + 20 * robots, nu = 26 * robots;
   OcpQp qp;
-  MakeRandomOcpQp(UniformDims(horizon, nx, nu), seed, qp);
-  for (int k = 0; k < horizon; ++k) {
-    MatrixXd A = MatrixXd::Identity(nx, nx);
-    MatrixXd B = MatrixXd::Zero(nx, nu);
-    A.topLeftCorner(12, 12) += 0.05 * qp.A[k].topLeftCorner(12, 12);
-    B.block(0, 0, 12, 6 * robots) = qp.B[k].block(0, 0, 12, 6 * robots);
-    for (int i = 0; i < robots; ++i) {
-      const int row = 12 + 20 * i, hand = 6 * i, grf = 6 * robots + 20 * i;
-      A.block(row, row, 20, 20) += 0.05 * qp.A[k].block(row, row, 20, 20);
-      B.block(row, hand, 12, 6) = qp.B[k].block(row, hand, 12, 6);
-      B.block(row + 6, grf, 6, 12) = qp.B[k].block(row + 6, grf, 6, 12);
-      B.block(row + 12, grf + 12, 8, 8).diagonal().setConstant(0.1);
-    }
-    qp.A[k] = A;
-    qp.B[k] = B;
-  }
+  MakeRandomTeamLikeOcpQp(robots, horizon, seed, qp);
   return qp;
 }
 

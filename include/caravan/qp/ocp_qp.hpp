@@ -104,6 +104,12 @@ double QpObjective(const OcpQp& qp, const OcpQpSolution& sol);
 /// Dense blocks; seeded. For tests and benchmarks.
 void MakeRandomOcpQp(const OcpQpDims& dims, std::uint64_t seed, OcpQp& qp);
 
+/// A random QP with the block structure of a Caravan team of `robots` robots (nx = 12 + 20 R,
+/// nu = 26 R): A the identity plus a dense block per body, B with hand wrenches touching the payload
+/// and the robot, contact forces the robot's velocity rows, foot inputs the foot rows. For tests and
+/// benchmarks of the sparse Riccati path.
+void MakeRandomTeamLikeOcpQp(int robots, int horizon, std::uint64_t seed, OcpQp& qp);
+
 /// Common interface of the QP back-ends. Setup() allocates; Solve() must not (Riccati).
 class OcpQpSolver {
  public:
