@@ -246,8 +246,10 @@ void ReadMpc(const Reader& in, const YAML::Node& n, SimulationConfig& c) {
   if (const YAML::Node x = n["weights"]) ReadWeights(in, x, "mpc.weights", o.weights);
   if (const YAML::Node x = n["penalty"]) {
     in.CheckKeys(x, "mpc.penalty", {"K", "eps"});
-    if (const YAML::Node y = x["K"]) o.penalty.K = in.Positive(y, "mpc.penalty.K");
-    if (const YAML::Node y = x["eps"]) o.penalty.eps = in.Positive(y, "mpc.penalty.eps");
+    PenaltySettings all = o.penalty[PenaltyFamily::kLegReach];
+    if (const YAML::Node y = x["K"]) all.K = in.Positive(y, "mpc.penalty.K");
+    if (const YAML::Node y = x["eps"]) all.eps = in.Positive(y, "mpc.penalty.eps");
+    o.penalty.SetAll(all);
   }
   if (const YAML::Node x = n["constraints"]) {
     in.CheckKeys(x, "mpc.constraints", {"leg_reach", "arm_reach", "unilateral", "friction", "ditches", "regions"});
@@ -938,7 +940,7 @@ std::string ScenarioToJson(const Scenario& s) {
   m["weights"] = Json{{"W_p", ToJson(w.W_p)},         {"w_q", w.w_q},   {"W_pdot", ToJson(w.W_pdot)},
                       {"W_omega", ToJson(w.W_omega)}, {"W_r", ToJson(w.W_r)}, {"W_f", ToJson(w.W_f)},
                       {"W_tau", ToJson(w.W_tau)},     {"w0", w.w0},     {"wN", w.wN}};
-  m["penalty"] = Json{{"K", o.penalty.K}, {"eps", o.penalty.eps}};
+  m["penalty"] = Json{{"K", o.penalty[PenaltyFamily::kLegReach].K}, {"eps", o.penalty[PenaltyFamily::kLegReach].eps}};
   const ConstraintSwitches& cs = o.constraints;
   m["constraints"] = Json{{"leg_reach", cs.leg_reach}, {"arm_reach", cs.arm_reach}, {"unilateral", cs.unilateral},
                           {"friction", cs.friction},   {"ditches", cs.ditches},     {"regions", cs.regions}};

@@ -176,8 +176,8 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
   }
 
   ScalarGrad g;
-  auto add_penalty = [&](double h) {
-    const PenaltyValue s = Penalty(h, pen);
+  auto add_penalty = [&](double h, PenaltyFamily family) {
+    const PenaltyValue s = Penalty(h, pen[family]);
     cost += s.value;
     if (qp && s.d1 != 0.0) AccumulateScalar(g, s.d1, s.d2, *qp, k, terminal);
   };
@@ -204,7 +204,7 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
         g.Add(false, kTh, (-R0 * Skew(a)).transpose() * e);
         g.Add(false, ox + kP, -e);
         g.Add(false, ox + kTh, (Ri * Skew(robot.shoulder_B)).transpose() * e);
-        add_penalty(n - robot.arm_reach);  // (8b)
+        add_penalty(n - robot.arm_reach, PenaltyFamily::kArmReach);  // (8b)
       }
     }
 
@@ -263,7 +263,7 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
           g.Add(false, ox + kP, -e);
           g.Add(false, ox + kTh, (Ri * Skew(hip)).transpose() * e);
           g.Add2(false, of, T.transpose() * e);
-          add_penalty(n - robot.leg_reach);  // (8a)
+          add_penalty(n - robot.leg_reach, PenaltyFamily::kLegReach);  // (8a)
         }
       }
 
@@ -271,10 +271,10 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
       if (cs.ditches) {
         for (const Ditch& d : terrain_.ditches) {
           const double h = d.Constraint(foot.x(), foot.y());
-          if (h <= -pen.eps) continue;
+          if (h <= -pen[PenaltyFamily::kDitch].eps) continue;
           g.Clear();
           g.Add2(false, of, d.ConstraintGradient(foot.x(), foot.y()));
-          add_penalty(h);  // (11)
+          add_penalty(h, PenaltyFamily::kDitch);  // (11)
         }
       }
       if (cs.regions && !terrain_.allowed_regions.empty()) {
@@ -282,10 +282,10 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
         for (const HalfSpace& face : terrain_.allowed_regions[Z(r)].faces) {
           const double na = face.a.norm();
           const double h = (face.a.dot(foot) + face.b) / na;
-          if (h <= -pen.eps) continue;
+          if (h <= -pen[PenaltyFamily::kRegion].eps) continue;
           g.Clear();
           g.Add2(false, of, T.transpose() * face.a / na);
-          add_penalty(h);  // half-space a'p + b <= 0
+          add_penalty(h, PenaltyFamily::kRegion);  // half-space a'p + b <= 0
         }
       }
 
@@ -297,7 +297,7 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
         g.Clear();
         g.Add(true, oforce, -tp.normal);
         g.Add2(false, of, -(tp.dnormal.transpose() * force));
-        add_penalty(-force.dot(tp.normal));  // (9)
+        add_penalty(-force.dot(tp.normal), PenaltyFamily::kUnilateral);  // (9)
       }
       // (10) friction pyramid: +-f . t - mu f . n <= 0 for t in {t_xz, t_yz}.
       if (cs.friction) {
@@ -309,7 +309,7 @@ double OcpProblem::StageCost(const OcpIterate& it, int k, OcpQp* qp) {
             g.Clear();
             g.Add(true, oforce, sign * t - mu * tp.normal);
             g.Add2(false, of, (sign * dt - mu * tp.dnormal).transpose() * force);
-            add_penalty(sign * force.dot(t) - mu * force.dot(tp.normal));  // (10a), (10b)
+            add_penalty(sign * force.dot(t) - mu * force.dot(tp.normal), PenaltyFamily::kFriction);  // (10a), (10b)
           }
         }
       }

@@ -7,6 +7,19 @@ namespace {
 bool PositiveVec(const Vec3& v) { return v.allFinite() && (v.array() > 0.0).all(); }
 }  // namespace
 
+const char* ToString(PenaltyFamily family) {
+  switch (family) {
+    case PenaltyFamily::kLegReach: return "leg_reach";
+    case PenaltyFamily::kArmReach: return "arm_reach";
+    case PenaltyFamily::kUnilateral: return "unilateral";
+    case PenaltyFamily::kFriction: return "friction";
+    case PenaltyFamily::kDitch: return "ditch";
+    case PenaltyFamily::kRegion: return "region";
+    case PenaltyFamily::kCount: break;
+  }
+  return "unknown";
+}
+
 std::string OcpSettings::Validate() const {
   if (horizon < 1) return "mpc.horizon must be at least 1";
   if (!(dt > 0.0) || !std::isfinite(dt)) return "mpc.dt must be positive";
@@ -21,8 +34,12 @@ std::string OcpSettings::Validate() const {
   if (!PositiveVec(w.W_tau)) return "mpc.weights.W_tau must be positive";
   if (!(w.w0 > 0.0)) return "mpc.weights.w0 must be positive";
   if (!(w.wN > 0.0)) return "mpc.weights.wN must be positive";
-  if (!(penalty.K > 0.0) || !std::isfinite(penalty.K)) return "mpc.penalty.K must be positive";
-  if (!(penalty.eps > 0.0) || !std::isfinite(penalty.eps)) return "mpc.penalty.eps must be positive";
+  for (int f = 0; f < kNumPenaltyFamilies; ++f) {
+    const PenaltySettings& p = penalty.family[static_cast<size_t>(f)];
+    const std::string key = std::string("mpc.penalty.") + ToString(static_cast<PenaltyFamily>(f));
+    if (!(p.K > 0.0) || !std::isfinite(p.K)) return key + ".K must be positive";
+    if (!(p.eps > 0.0) || !std::isfinite(p.eps)) return key + ".eps must be positive";
+  }
   if (!std::isfinite(reference_leash)) return "mpc.reference_leash must be finite";
   return {};
 }

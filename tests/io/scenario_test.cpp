@@ -144,7 +144,7 @@ TEST(ScenarioFiles, FillsEveryDefault) {
   EXPECT_FALSE(c.mismatch.payload_mass.has_value());
   EXPECT_EQ(PlantTeam(c).payload.mass, 16.0);
   EXPECT_EQ(c.mpc.ocp.horizon, 15);
-  EXPECT_EQ(c.mpc.ocp.penalty.K, 42.0);
+  EXPECT_EQ(c.mpc.ocp.penalty[PenaltyFamily::kLegReach].K, 42.0);
   EXPECT_EQ(c.plant.rate, 1000.0);
   EXPECT_EQ(c.plant.mu, c.mpc.ocp.mu);
   ASSERT_EQ(c.commands.size(), 1u);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <limits>
 #include <random>
 
@@ -28,7 +30,7 @@ void Build(Fixture& fx, unsigned seed) {
   terrain.ditches.push_back(Ditch{1.0, 0.0, -1.42, 0.1});
   OcpSettings settings;
   settings.horizon = 6;
-  settings.penalty.eps = 1e-2;  // wide blend, so that finite differences resolve it
+  for (auto& f : settings.penalty.family) f.eps = std::max(f.eps, 1e-2);  // wide blends, so that finite differences resolve them
   fx.ocp.Setup(team, terrain, settings);
   std::vector<GaitSchedule> gaits{GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Trot(), 0.25)};
   std::vector<ContactFlags> samples(8);

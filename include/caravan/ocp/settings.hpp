@@ -1,5 +1,7 @@
 #pragma once
 /// Parameters of the optimal-control problem: Table I of the paper is the default set.
+#include <array>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -20,10 +22,35 @@ struct CostWeights {
   double wN = 10.0;                      ///< terminal weight w_N
 };
 
-/// The C2 penalty (15) as corrected in DESIGN §2: stiffness K, blend width eps.
+/// The C2 penalty (15) as corrected in DESIGN §2: stiffness K [cost / unit^2], blend width eps [unit],
+/// in the units of the constraint it enforces.
 struct PenaltySettings {
   double K = 42.0;
   double eps = 1e-4;
+};
+
+/// The inequality families of the problem, each enforced through (15) with its own settings.
+enum class PenaltyFamily : int {
+  kLegReach = 0,  ///< (8a), metres
+  kArmReach,      ///< (8b), metres
+  kUnilateral,    ///< (9), newtons
+  kFriction,      ///< (10), newtons
+  kDitch,         ///< (11), metres
+  kRegion,        ///< convex allowed regions, metres
+  kCount
+};
+inline constexpr int kNumPenaltyFamilies = static_cast<int>(PenaltyFamily::kCount);
+/// "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region" (the scenario keys).
+const char* ToString(PenaltyFamily family);
+
+/// (K, eps) per family, in the family's units. Default: Table I's K = 42, eps = 1e-4 for every family.
+struct PenaltyFamilies {
+  std::array<PenaltySettings, kNumPenaltyFamilies> family = {PenaltySettings{}, PenaltySettings{}, PenaltySettings{},
+                                                             PenaltySettings{}, PenaltySettings{}, PenaltySettings{}};
+  PenaltySettings& operator[](PenaltyFamily f) { return family[static_cast<size_t>(f)]; }
+  const PenaltySettings& operator[](PenaltyFamily f) const { return family[static_cast<size_t>(f)]; }
+  /// Every family to the same (K, eps): the meaning of the deprecated single `mpc.penalty: {K, eps}`.
+  void SetAll(const PenaltySettings& s) { family.fill(s); }
 };
 
 /// Which inequality families are enforced (all by default).
@@ -41,7 +68,7 @@ struct OcpSettings {
   double dt = 1.0 / 30.0;       ///< shooting interval [s]
   double mu = 0.8;              ///< friction coefficient of (10)
   CostWeights weights;
-  PenaltySettings penalty;
+  PenaltyFamilies penalty;  ///< (15) per inequality family
   ConstraintSwitches constraints;
   /// Cap on how far the payload reference may run ahead of the measured payload [m]; <= 0: no cap.
   double reference_leash = 0.3;
