@@ -11,11 +11,13 @@
 /// Tangent layout of a stage: state [payload 12 | robot i: body 12, feet 4 x 2]; input per robot
 /// [f_LF..f_RH 4 x 3 | landing (x, y) 4 x 2 | f_h 3 | tau_h 3].
 #include <array>
+#include <utility>
 #include <vector>
 
 #include "caravan/gait/gait.hpp"
 #include "caravan/model/dynamics.hpp"
 #include "caravan/ocp/settings.hpp"
+#include "caravan/ocp/term.hpp"
 #include "caravan/qp/ocp_qp.hpp"
 #include "caravan/terrain/terrain.hpp"
 
@@ -67,22 +69,77 @@ struct StageReference {
   std::vector<std::array<Vec3, kNumFeet>> foothold;  ///< [robot-1][foot] hip projected on the terrain, world
 };
 
+/// The problem description (Pinocchio's Model): what does not change while a problem is solved.
+/// Const while stages are evaluated, so several workers may read it at once.
+struct OcpModel {
+  TeamDescription team;
+  Terrain terrain;
+  OcpSettings settings;
+  OcpQpDims dims;
+  TermList terms;  ///< every cost and inequality of a stage
+
+  /// Validates nothing (the caller has); sizes dims from the team and horizon; terms = StandardTerms().
+  void Setup(const TeamDescription& team, const Terrain& terrain, const OcpSettings& settings);
+  int horizon() const { return settings.horizon; }
+  int num_robots() const { return team.num_robots(); }
+};
+
+/// What changes from one MPC step to the next and is read by every stage: the contact schedule and
+/// the references. Written before a linearization, read-only during it.
+struct OcpSchedule {
+  std::vector<TeamContacts> contacts;    ///< [k <= N] s_{k,f}^i
+  TeamContacts contacts_before;          ///< s_{-1}
+  std::vector<StageReference> refs;      ///< [k <= N]
+  void Resize(const OcpModel& model);
+};
+
+/// One worker's scratch for evaluating a stage (Pinocchio's Data): sized at setup, never reallocated.
+struct StageWorkspace {
+  TeamState x_next;                        ///< [body] the step's prediction
+  TeamInput u_paper;                       ///< [robot-1] the paper's inputs of the stage
+  StepJacobians jac;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> rows_scratch;  ///< 3 x max(nx, nu)
+  std::vector<Mat3> R_WB;                  ///< [body]
+  std::vector<TerrainPoint> foot_terrain;  ///< [4 (robot-1) + foot]
+  std::vector<Vec3> p_WF;                  ///< [4 (robot-1) + foot]
+  void Resize(const OcpModel& model);
+};
+
+/// The paper's inputs (f, r = p_f - p, f_h, tau_h) of stage k (the inputs of N - 1 at k = N).
+void PaperInputAt(const OcpModel& model, const OcpIterate& it, int k, TeamInput& u);
+/// Cost of stage k (tracking, regularization, penalties) at `it`; with `qp`, also its Gauss-Newton
+/// model into qp's stage-k blocks Q, q (and R, S, r for k < N), which the caller has zeroed.
+double StageCost(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,
+                 StageWorkspace& ws, OcpQp* qp);
+/// Runs every term of stage k into `sink` (the view's cache is filled from `it` first).
+void EvaluateTerms(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,
+                   StageWorkspace& ws, ResidualSink& sink);
+/// Dynamics of stage k < N linearized into qp's A_k, B_k, b_k (the defect f(x_k, u_k) - x_{k+1}).
+void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,
+                       StageWorkspace& ws, OcpQp& qp);
+
+/// The multiple-shooting problem: a model, the step's schedule and one worker's workspace.
 class OcpProblem {
  public:
   void Setup(const TeamDescription& team, const Terrain& terrain, const OcpSettings& settings);
 
-  int horizon() const { return settings_.horizon; }
-  int num_robots() const { return team_.num_robots(); }
-  const OcpQpDims& dims() const { return dims_; }
-  const TeamDescription& team() const { return team_; }
-  const Terrain& terrain() const { return terrain_; }
-  const OcpSettings& settings() const { return settings_; }
+  int horizon() const { return model_.settings.horizon; }
+  int num_robots() const { return model_.team.num_robots(); }
+  const OcpQpDims& dims() const { return model_.dims; }
+  const TeamDescription& team() const { return model_.team; }
+  const Terrain& terrain() const { return model_.terrain; }
+  const OcpSettings& settings() const { return model_.settings; }
+  const OcpModel& model() const { return model_; }
+  const OcpSchedule& schedule() const { return schedule_; }
+  /// Replaces the terrain (a new height map, ditches or regions); sizes do not change.
+  void SetTerrain(Terrain terrain) { model_.terrain = std::move(terrain); }
 
   /// s_{k,f}^i for k = 0..N, and the flag before stage 0 (s_{-1}).
-  std::vector<TeamContacts>& contacts() { return contacts_; }
-  TeamContacts& contacts_before() { return contacts_before_; }
-  std::vector<StageReference>& references() { return refs_; }
-  const std::vector<StageReference>& references() const { return refs_; }
+  std::vector<TeamContacts>& contacts() { return schedule_.contacts; }
+  const std::vector<TeamContacts>& contacts() const { return schedule_.contacts; }
+  TeamContacts& contacts_before() { return schedule_.contacts_before; }
+  std::vector<StageReference>& references() { return schedule_.refs; }
+  const std::vector<StageReference>& references() const { return schedule_.refs; }
 
   /// Exact roll-out of the foot states from stage 0 (the landing map); keeps (6) and (7) exact.
   void RollOutFeet(OcpIterate& it) const;
@@ -96,32 +153,39 @@ class OcpProblem {
   void Defects(const OcpIterate& it, double& l1, double& max_abs);
   /// out = it (+) alpha * step; feet rolled out again.
   void Retract(const OcpIterate& it, const OcpQpSolution& step, double alpha, OcpIterate& out) const;
-  /// Largest violation of each constraint kind (indexed by ConstraintKind) at `it`.
+  /// Largest violation of each constraint kind (indexed by ConstraintKind) at `it`, in its units
+  /// (m for reach, ditches, regions and (6), (7); N for (9), (10); the state's units for defects).
+  /// The inequalities come from the same terms as the cost.
   void Violations(const OcpIterate& it, double* max_violation);
 
   /// The paper's inputs (f, r = p_f - p, f_h, tau_h) at stage k, and world foot positions.
   void PaperInput(const OcpIterate& it, int k, TeamInput& u) const;
-  Vec3 FootWorld(const Vec2& xy) const { return Vec3(xy.x(), xy.y(), terrain_.height->Height(xy.x(), xy.y())); }
+  Vec3 FootWorld(const Vec2& xy) const {
+    return Vec3(xy.x(), xy.y(), model_.terrain.height->Height(xy.x(), xy.y()));
+  }
   void AllocateIterate(OcpIterate& it) const;
 
  private:
-  // Stage cost (and, when qp != nullptr, its Gauss-Newton model into qp's stage k blocks).
-  double StageCost(const OcpIterate& it, int k, OcpQp* qp);
-
-  TeamDescription team_;
-  Terrain terrain_;
-  OcpSettings settings_;
-  OcpQpDims dims_;
-  std::vector<TeamContacts> contacts_;
-  TeamContacts contacts_before_;
-  std::vector<StageReference> refs_;
-  // Workspace.
-  TeamState x_next_;
-  TeamInput u_paper_;
-  StepJacobians jac_;
-  Eigen::Matrix<double, 3, Eigen::Dynamic> rows_scratch_;  // 3 x max(nx, nu)
+  OcpModel model_;
+  OcpSchedule schedule_;
+  StageWorkspace ws_;
 };
 
+/// The inequality family a constraint kind reports, or kCount for the equality kinds.
+PenaltyFamily FamilyOf(ConstraintKind kind);
+/// The constraint kind of a family's violations.
+ConstraintKind KindOf(PenaltyFamily family);
+
+/// d(x, y, z_g(x, y)) / d(x, y) of a foot state.
+inline Mat32 FootTangent(const TerrainPoint& tp) {
+  Mat32 t;
+  t << 1.0, 0.0, 0.0, 1.0, tp.dz.x(), tp.dz.y();
+  return t;
+}
+
+/// Tangent layout of one body: [dp, dtheta (body frame), dpdot, dOmega].
+inline constexpr int kTangentP = 0, kTangentTheta = 3, kTangentV = 6, kTangentOmega = 9;
+inline int BodyStateOffset(int body) { return body == 0 ? 0 : kBodyTangentDim + kRobotStateDim * (body - 1); }
 inline int RobotStateOffset(int robot) { return kBodyTangentDim + kRobotStateDim * (robot - 1); }
 inline int RobotFootStateOffset(int robot, int foot) { return RobotStateOffset(robot) + kBodyTangentDim + 2 * foot; }
 inline int RobotInputOffset(int robot) { return kRobotOcpInputDim * (robot - 1); }
