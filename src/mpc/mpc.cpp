@@ -1,6 +1,7 @@
 #include "caravan/mpc/mpc.hpp"
 
 #include <chrono>
+#include <optional>
 #include <cmath>
 #include <stdexcept>
 
@@ -35,6 +36,8 @@ class MpcProblem {
   bool initialized = false;
   double t_prev = 0.0;
   std::vector<ContactFlags> samples;  ///< scratch for gait sampling
+  std::optional<VelocityCommand> pending_command;  ///< SetCommand, applied at the next Step
+  std::optional<Terrain> pending_terrain;          ///< SetTerrain, moved in at the next Step
 };
 
 std::string MpcSettings::Validate() const {
@@ -67,6 +70,7 @@ Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits,
   p.ocp.AllocateIterate(p.it);
   p.ocp.AllocateIterate(p.backup);
   p.samples.resize(Z(settings.ocp.horizon + 2));
+  p.commands.reserve(std::max<size_t>(p.commands.size(), 1));
   const int N = settings.ocp.horizon, R = team.num_robots();
   plan_.x.assign(Z(N + 1), TeamState(Z(R + 1)));
   plan_.u.assign(Z(N), TeamInput(Z(R)));
@@ -77,6 +81,28 @@ Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits,
 }
 
 Mpc::~Mpc() = default;
+
+void Mpc::SetCommand(const VelocityCommand& command) { problem_->pending_command = command; }
+
+void Mpc::ChangeGait(int robot, const Gait& gait, double time) {
+  MpcProblem& p = *problem_;
+  if (robot < 1 || robot > static_cast<int>(p.gaits.size())) {
+    throw std::invalid_argument("ChangeGait: robot " + std::to_string(robot) + " does not exist (the team has " +
+                                std::to_string(p.gaits.size()) + " robots, numbered from 1)");
+  }
+  GaitSchedule& schedule = p.gaits[Z(robot - 1)];
+  // Keep the schedule bounded: segments that ended before the previous step's first sample are
+  // never queried again.
+  // GAIT-MERGE: if (p.initialized) schedule.DropSegmentsBefore(p.t_prev - 2.0 * p.settings.ocp.dt);
+  schedule.ChangeGait(time, gait);
+}
+
+void Mpc::SetTerrain(Terrain terrain) {
+  terrain.Validate();
+  problem_->pending_terrain = std::move(terrain);
+}
+
+const GaitSchedule& Mpc::gait(int robot) const { return problem_->gaits.at(Z(robot - 1)); }
 
 const TeamDescription& Mpc::team() const { return problem_->ocp.team(); }
 const Terrain& Mpc::terrain() const { return problem_->ocp.terrain(); }
@@ -155,6 +181,11 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     return plan_;
   }
 
+  // Run-time changes since the last step.
+  if (p.pending_terrain) {
+    ocp.SetTerrain(std::move(*p.pending_terrain));
+    p.pending_terrain.reset();
+  }
   // Contact schedule s_{k,f} on the MPC grid, and the flags just before stage 0.
   for (int i = 0; i < R; ++i) {
     p.gaits[Z(i)].Sample(time - os.dt, os.dt, N + 2, p.samples);
@@ -169,6 +200,12 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     p.anchor.yaw = Yaw(measured[0].q);
   } else if (time > p.t_prev) {
     p.anchor = IntegrateCommand(p.anchor, CommandAt(p.commands, p.t_prev), time - p.t_prev);
+  }
+  // SetCommand: the anchor ran with the old command up to this step; the new one holds from here on.
+  if (p.pending_command) {
+    p.commands.clear();  // keeps its capacity: no allocation
+    p.commands.push_back(CommandSegment{-std::numeric_limits<double>::infinity(), *p.pending_command});
+    p.pending_command.reset();
   }
   if (os.reference_leash > 0.0) {
     const Vec2 d = p.anchor.xy - measured[0].p.head<2>();

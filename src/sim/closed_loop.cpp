@@ -27,6 +27,14 @@ SimulationConfig Validated(SimulationConfig config) {
   return config;
 }
 
+// Each robot's first gait only: the later segments reach the controller and the plant as
+// ChangeGait calls during the run.
+std::vector<GaitSchedule> InitialGaits(const std::vector<GaitSchedule>& schedules) {
+  std::vector<GaitSchedule> out;
+  for (const GaitSchedule& s : schedules) out.emplace_back(s.segments().front().gait, s.phase_shift());
+  return out;
+}
+
 // The plan's landing point is on its grid, up to one shooting interval after the gait's touchdown.
 PlantSettings PlantSettingsFor(const SimulationConfig& config) {
   PlantSettings s = config.plant;
@@ -58,8 +66,22 @@ void ReferenceAt(const MpcPlan& plan, double time, BodyState& ref, double& yaw) 
 
 ClosedLoop::ClosedLoop(SimulationConfig config)
     : config_(Validated(std::move(config))),
-      mpc_(std::make_unique<Mpc>(config_.team, config_.terrain, config_.gaits, config_.commands, config_.mpc)),
-      plant_(PlantTeam(config_), config_.terrain, config_.gaits, PlantSettingsFor(config_), config_.disturbances) {
+      mpc_(std::make_unique<Mpc>(config_.team, config_.terrain, InitialGaits(config_.gaits), CommandSchedule{},
+                                 config_.mpc)),
+      plant_(PlantTeam(config_), config_.terrain, InitialGaits(config_.gaits), PlantSettingsFor(config_),
+             config_.disturbances) {
+  // A scripted gait change is sent one horizon (plus the sample before stage 0) ahead, so that the
+  // plan sees it coming over its whole horizon, as it would from a mission plan.
+  const double lookahead = (config_.mpc.ocp.horizon + 1) * config_.mpc.ocp.dt;
+  for (size_t i = 0; i < config_.gaits.size(); ++i) {
+    const auto& segments = config_.gaits[i].segments();
+    for (size_t j = 1; j < segments.size(); ++j) {
+      gait_events_.push_back(GaitEvent{std::max(0.0, segments[j].start_time - lookahead), static_cast<int>(i + 1),
+                                       segments[j].start_time, segments[j].gait});
+    }
+  }
+  std::stable_sort(gait_events_.begin(), gait_events_.end(),
+                   [](const GaitEvent& a, const GaitEvent& b) { return a.send_time < b.send_time; });
   // Same shapes as the controller's plan, so that copying one in delay mode does not allocate.
   delayed_active_ = mpc_->plan();
   delayed_pending_ = mpc_->plan();
@@ -75,6 +97,21 @@ void ClosedLoop::SetTargets(const MpcPlan& plan) {
       const PlannedFoothold& td = plan.next_touchdown[Z(i)][Z(f)];
       if (td.valid && td.p_W.allFinite()) plant_.SetTouchdownTarget(i + 1, f, td.p_W, td.time);
     }
+  }
+}
+
+void ClosedLoop::SendScheduledChanges(double time) {
+  const CommandSchedule& commands = config_.commands;
+  bool command_due = false;
+  while (next_command_ < commands.size() && commands[next_command_].start_time <= time + 1e-9) {
+    ++next_command_;
+    command_due = true;
+  }
+  if (command_due) mpc_->SetCommand(commands[next_command_ - 1].command);
+  while (next_gait_event_ < gait_events_.size() && gait_events_[next_gait_event_].send_time <= time + 1e-9) {
+    const GaitEvent& e = gait_events_[next_gait_event_++];
+    mpc_->ChangeGait(e.robot, e.gait, e.at);
+    plant_.ChangeGait(e.robot, e.gait, e.at);
   }
 }
 
@@ -114,6 +151,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     const FailureEvent* fatal = report.FirstFatal(config_.failures);
 
     if (!fatal && k < last_step && t >= next_mpc_time - 1e-9) {
+      SendScheduledChanges(t);
       const auto t_solve = Clock::now();
       const MpcPlan& plan = mpc_->Step(t, plant_.state(), plant_.feet_W());
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t_solve).count();

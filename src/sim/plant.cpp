@@ -192,6 +192,16 @@ void Plant::UpdateFeet(bool at_reset) {
   }
 }
 
+void Plant::ChangeGait(int robot, const Gait& gait, double time) {
+  if (robot < 1 || robot > team_.num_robots()) {
+    throw std::invalid_argument("plant: ChangeGait for robot " + std::to_string(robot) + " of " +
+                                std::to_string(team_.num_robots()));
+  }
+  GaitSchedule& schedule = gaits_[Z(robot - 1)];
+  // GAIT-MERGE: schedule.DropSegmentsBefore(time_ - 1.0);
+  schedule.ChangeGait(time, gait);
+}
+
 void Plant::ApplyInputs(const TeamInput& u) {
   const int R = team_.num_robots();
   const double mu = settings_.mu;

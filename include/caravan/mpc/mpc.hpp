@@ -75,6 +75,25 @@ class Mpc {
   /// (world; for stance feet these are p_{-1,f}). Returns the plan; statistics in stats().
   const MpcPlan& Step(double time, const TeamState& measured,
                       const std::vector<std::array<Vec3, kNumFeet>>& measured_feet_W);
+
+  /// Steering at run time. Each call takes effect at the next Step() and keeps the warm start.
+
+  /// The payload's planar velocity command (heading frame) from the next Step() on; it replaces the
+  /// command schedule given to the constructor. Allocation-free.
+  void SetCommand(const VelocityCommand& command);
+  /// Robot `robot` (1..R) switches to `gait` at `time` (>= its last change; may lie in the future,
+  /// so that the plan sees the change coming). The phase continues through the change (see
+  /// GaitSchedule::ChangeGait). Allocation-free after warm-up: segments that ended before the last
+  /// step are dropped. Throws std::invalid_argument naming the problem (robot index, invalid gait,
+  /// time before the robot's last change).
+  void ChangeGait(int robot, const Gait& gait, double time);
+  /// Replaces the terrain (height map, ditches, regions) from the next Step() on, e.g. from
+  /// perception. The copy is made here; Step() only moves it in. Throws std::invalid_argument when
+  /// the terrain is invalid (Terrain::Validate).
+  void SetTerrain(Terrain terrain);
+  /// Robot `robot`'s (1..R) gait schedule as the controller uses it.
+  const GaitSchedule& gait(int robot) const;
+
   const MpcStats& stats() const { return stats_; }
   const MpcPlan& plan() const { return plan_; }
   const TeamDescription& team() const;

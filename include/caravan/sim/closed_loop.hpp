@@ -20,7 +20,7 @@ class ClosedLoop {
   ClosedLoop(const ClosedLoop&) = delete;
   ClosedLoop& operator=(const ClosedLoop&) = delete;
 
-  /// Runs from t = 0 to config.duration (or the first fatal failure, or the observer's stop). One
+  /// Runs once (the controller and the plant keep their state), from t = 0 to config.duration (or the first fatal failure, or the observer's stop). One
   /// observer row per plant time 0, h, ..., duration; one MPC callback per control step. The loop
   /// allocates nothing per step beyond what the observer does.
   RunSummary Run(RunObserver* observer = nullptr);
@@ -31,6 +31,17 @@ class ClosedLoop {
 
  private:
   void SetTargets(const MpcPlan& plan);
+  /// Sends the scenario's commands and gait changes that are due at `time` (Mpc::SetCommand,
+  /// Mpc::ChangeGait and Plant::ChangeGait): the scripted equivalent of a joystick.
+  void SendScheduledChanges(double time);
+
+  /// A scheduled gait change: sent at `send_time`, one horizon before it takes effect at `at`.
+  struct GaitEvent {
+    double send_time;
+    int robot;  ///< 1..R
+    double at;
+    Gait gait;
+  };
 
   SimulationConfig config_;
   std::unique_ptr<Mpc> mpc_;
@@ -38,6 +49,9 @@ class ClosedLoop {
   MpcPlan delayed_active_;   ///< delay mode: the plan in force
   MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
   std::vector<double> solve_ms_;
+  std::vector<GaitEvent> gait_events_;  ///< sorted by send time
+  size_t next_gait_event_ = 0;
+  size_t next_command_ = 0;             ///< index into config_.commands of the next one to send
 };
 
 }  // namespace caravan

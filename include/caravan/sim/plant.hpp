@@ -78,6 +78,11 @@ class Plant {
   /// plan time `time` (MpcPlan::next_touchdown). Replaces any earlier target; cleared at touchdown.
   void SetTouchdownTarget(int robot, int foot, const Vec3& p_W, double time);
 
+  /// Robot `robot` (1..R) switches to `gait` at `time`, as Mpc::ChangeGait does for the controller
+  /// (the closed loop makes the same call on both). Throws std::invalid_argument as
+  /// GaitSchedule::ChangeGait.
+  void ChangeGait(int robot, const Gait& gait, double time);
+
   /// Computes the wrenches that act over [t, t + h) from the held plan inputs `u` (size R): planned
   /// forces on stance feet only, projected onto the friction cone at the actual foot, lever arm from
   /// the actual foot; the hand wrench as planned; the active disturbances.
