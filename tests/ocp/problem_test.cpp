@@ -74,7 +74,7 @@ void Build(Fixture& fx, unsigned seed) {
 }
 
 // The QP gradient (q, r) is the exact gradient of the cost: compare with central differences of
-// OcpProblem::Cost along each tangent direction of stages 1..N (feet re-derived from the state).
+// OcpProblem::Cost along each tangent direction of stages 0..N (feet re-derived from the state).
 TEST(OcpProblem, QpGradientMatchesFiniteDifferencesOfTheCost) {
   Fixture fx;
   Build(fx, 3);
@@ -127,7 +127,7 @@ TEST(OcpProblem, QpGradientMatchesFiniteDifferencesOfTheCost) {
   const double rounding = 4.0 * std::numeric_limits<double>::epsilon() * std::abs(fx.ocp.Cost(fx.it)) / h;
   auto tol = [&](double an) { return rounding + 1e-6 * std::max(1.0, std::abs(an)); };
   double worst = 0.0;
-  for (int k = 1; k <= N; ++k) {
+  for (int k = 0; k <= N; ++k) {
     for (int j = 0; j < fx.qp.dims.nx[static_cast<size_t>(k)]; ++j) {
       const double fd = (cost_along(k, false, j, h) - cost_along(k, false, j, -h)) / (2 * h);
       const double an = fx.qp.q[static_cast<size_t>(k)][j];

@@ -1,0 +1,341 @@
+// Every registered term against numerical differentiation (Crocoddyl's test_actions, MuJoCo's
+// derivative tests): residual Jacobians at every stage including 0 and N, the Gauss-Newton blocks
+// against J' W J and J' S''(h) J built from finite-difference Jacobians, and the dynamics rows A, B
+// of every stage against central differences of the defect map.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+#include <string>
+
+#include "caravan/ocp/penalty.hpp"
+#include "caravan/ocp/problem.hpp"
+#include "caravan/ocp/references.hpp"
+#include "testing/fixtures.hpp"
+
+namespace caravan {
+namespace {
+
+inline size_t Z(int i) { return static_cast<size_t>(i); }
+constexpr int kN = 5;
+constexpr int kR = 2;
+
+struct Problem {
+  OcpProblem ocp;
+  OcpIterate it;
+};
+
+// A ramp with a ditch and a stepping stone under the feet, trotting with a turn; blends so wide that
+// every ditch and region face writes residuals (their Jacobians do not depend on eps).
+void Build(Problem& pb, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const TeamDescription team = testing::BeamTeam(kR);
+  Terrain terrain;
+  terrain.height = std::make_shared<RampTerrain>(0.6, 0.4, 0.5);
+  terrain.ditches.push_back(Ditch{1.0, 0.2, -1.3, 0.1});
+  ConvexRegion stone;
+  stone.faces = {HalfSpace{Vec3(1.0, 0.1, 0.0), -2.0}, HalfSpace{Vec3(-1.0, 0.0, 0.2), -2.0},
+                 HalfSpace{Vec3(0.0, 1.0, 0.0), -0.5}, HalfSpace{Vec3(0.1, -1.0, 0.0), -0.5}};
+  terrain.allowed_regions.push_back(stone);
+  OcpSettings settings;
+  settings.horizon = kN;
+  settings.penalty[PenaltyFamily::kDitch].eps = 10.0;
+  settings.penalty[PenaltyFamily::kRegion].eps = 10.0;
+  pb.ocp.Setup(team, terrain, settings);
+  std::vector<GaitSchedule> gaits{GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl(), 0.3)};
+  std::vector<ContactFlags> samples(kN + 2);
+  for (int i = 0; i < kR; ++i) {
+    gaits[Z(i)].Sample(0.1 * seed, settings.dt, kN + 2, samples);
+    pb.ocp.contacts_before()[Z(i)] = samples[0];
+    for (int k = 0; k <= kN; ++k) pb.ocp.contacts()[Z(k)][Z(i)] = samples[Z(k + 1)];
+  }
+  ComputeReferences(team, terrain, settings, {{0.0, {0.3, 0.1, 0.2}}}, 0.0, PlanarPose{}, pb.ocp.references());
+  pb.ocp.AllocateIterate(pb.it);
+  for (int k = 0; k <= kN; ++k) {
+    for (int b = 0; b <= kR; ++b) {
+      BodyState& x = pb.it.x[Z(k)][Z(b)];
+      x = pb.ocp.references()[Z(k)].x[Z(b)];
+      x.p += 0.05 * Vec3(u(rng), u(rng), u(rng));
+      x.q = x.q * QuatExp(0.1 * Vec3(u(rng), u(rng), u(rng)));
+      x.v += 0.2 * Vec3(u(rng), u(rng), u(rng));
+      x.w += 0.2 * Vec3(u(rng), u(rng), u(rng));
+    }
+    for (int i = 0; i < kR; ++i) {
+      for (int f = 0; f < kNumFeet; ++f) {
+        pb.it.feet[Z(k)][Z(i)][Z(f)] = pb.ocp.references()[Z(k)].foothold[Z(i)][Z(f)].head<2>() + 0.2 * Vec2(u(rng), u(rng));
+      }
+    }
+  }
+  for (int k = 0; k < kN; ++k) {
+    for (int i = 0; i < kR; ++i) {
+      RobotOcpInput& ui = pb.it.u[Z(k)][Z(i)];
+      for (int f = 0; f < kNumFeet; ++f) {
+        ui.f_W[Z(f)] = Vec3(60 * u(rng), 60 * u(rng), 40 + 60 * u(rng));
+        ui.land_W[Z(f)] = Vec2(u(rng), u(rng));
+      }
+      ui.f_h = 50 * Vec3(u(rng), u(rng), u(rng));
+      ui.tau_h = 5 * Vec3(u(rng), u(rng), u(rng));
+    }
+  }
+}
+
+// it (+) (dx, du) at stage k only: bodies through the exponential map, feet and inputs additively.
+OcpIterate Perturbed(const OcpIterate& it, int k, const Eigen::VectorXd& dx, const Eigen::VectorXd& du) {
+  OcpIterate out = it;
+  for (int b = 0; b <= kR; ++b) {
+    BodyState& x = out.x[Z(k)][Z(b)];
+    const int o = BodyStateOffset(b);
+    x.p += dx.segment<3>(o + kTangentP);
+    x.q = x.q * QuatExp(dx.segment<3>(o + kTangentTheta));
+    x.v += dx.segment<3>(o + kTangentV);
+    x.w += dx.segment<3>(o + kTangentOmega);
+  }
+  for (int i = 1; i <= kR; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) out.feet[Z(k)][Z(i - 1)][Z(f)] += dx.segment<2>(RobotFootStateOffset(i, f));
+  }
+  if (k == kN || du.size() == 0) return out;
+  for (int i = 1; i <= kR; ++i) {
+    RobotOcpInput& u = out.u[Z(k)][Z(i - 1)];
+    const int o = RobotInputOffset(i);
+    for (int f = 0; f < kNumFeet; ++f) {
+      u.f_W[Z(f)] += du.segment<3>(o + kOcpForce + 3 * f);
+      u.land_W[Z(f)] += du.segment<2>(o + kOcpLanding + 2 * f);
+    }
+    u.f_h += du.segment<3>(o + kOcpHandForce);
+    u.tau_h += du.segment<3>(o + kOcpHandTorque);
+  }
+  return out;
+}
+
+// What one term wrote at one stage: each block with its kind, values and dense Jacobian [x_k | u_k].
+struct Block {
+  bool inequality = false;
+  PenaltyFamily family = PenaltyFamily::kCount;
+  int rows = 0;
+  Eigen::VectorXd h, weight;
+  Eigen::MatrixXd J;  // rows x (nx + nu)
+};
+
+class RecordingSink final : public ResidualSink {
+ public:
+  RecordingSink(int nx, int nu) : nx_(nx), nu_(nu) {}
+  void LeastSquares(const Residual& r) override { Record(r, false, PenaltyFamily::kCount); }
+  void Inequality(PenaltyFamily family, const Residual& r) override { Record(r, true, family); }
+  std::vector<Block> blocks;
+
+ private:
+  void Record(const Residual& r, bool inequality, PenaltyFamily family) {
+    Block b;
+    b.inequality = inequality;
+    b.family = family;
+    b.rows = r.rows;
+    b.h = r.h.head(r.rows);
+    b.weight = r.weight.head(r.rows);
+    b.J = Eigen::MatrixXd::Zero(r.rows, nx_ + nu_);
+    for (int v = 0; v < r.vars; ++v) {
+      const VarBlock& var = r.var[Z(v)];
+      b.J.block(0, (var.input ? nx_ : 0) + var.offset, r.rows, var.size) +=
+          r.J[Z(v)].topLeftCorner(r.rows, var.size);
+    }
+    blocks.push_back(b);
+  }
+  int nx_, nu_;
+};
+
+std::vector<Block> Record(const OcpProblem& ocp, const StageTerm& term, const OcpIterate& it, int k) {
+  const int nx = ocp.dims().nx[Z(k)], nu = ocp.dims().nu[0];
+  StageWorkspace ws;
+  ws.Resize(ocp.model());
+  RecordingSink sink(nx, nu);
+  // The whole stage fills the view's cache (into a sink that drops it), then the one term is recorded.
+  struct Null final : ResidualSink {
+    void LeastSquares(const Residual&) override {}
+    void Inequality(PenaltyFamily, const Residual&) override {}
+  } null;
+  EvaluateTerms(ocp.model(), ocp.schedule(), it, k, ws, null);
+  const StageView view{ocp.model(),         it, k, k == ocp.horizon(), ocp.schedule().contacts[Z(k)],
+                       ocp.schedule().refs[Z(k)], k < ocp.horizon() ? &ocp.schedule().refs[Z(k + 1)] : nullptr,
+                       ws.R_WB.data(),      ws.foot_terrain.data(), ws.p_WF.data()};
+  term.Evaluate(view, sink);
+  return sink.blocks;
+}
+
+// Dense finite-difference Jacobian of every block a term writes at stage k, in [x_k | u_k].
+std::vector<Eigen::MatrixXd> FiniteDifferenceJacobians(const OcpProblem& ocp, const StageTerm& term,
+                                                       const OcpIterate& it, int k, size_t num_blocks) {
+  const int nx = ocp.dims().nx[Z(k)], nu = ocp.dims().nu[0];
+  const int n = k == ocp.horizon() ? nx : nx + nu;
+  const double h = 1e-6;
+  std::vector<Eigen::MatrixXd> J(num_blocks);
+  for (int j = 0; j < n; ++j) {
+    Eigen::VectorXd dx = Eigen::VectorXd::Zero(nx), du = Eigen::VectorXd::Zero(nu);
+    (j < nx ? dx[j] : du[j - nx]) = h;
+    const std::vector<Block> plus = Record(ocp, term, Perturbed(it, k, dx, du), k);
+    const std::vector<Block> minus = Record(ocp, term, Perturbed(it, k, -dx, -du), k);
+    EXPECT_EQ(plus.size(), num_blocks) << term.name() << ": the perturbation changed the blocks written";
+    EXPECT_EQ(minus.size(), num_blocks) << term.name();
+    if (plus.size() != num_blocks || minus.size() != num_blocks) return {};
+    for (size_t b = 0; b < num_blocks; ++b) {
+      if (J[b].size() == 0) J[b] = Eigen::MatrixXd::Zero(plus[b].rows, nx + nu);
+      J[b].col(j) = (plus[b].h - minus[b].h) / (2 * h);
+    }
+  }
+  return J;
+}
+
+TEST(Terms, StandardListNamesEveryTermOnceWithItsEquation) {
+  const TermList terms = StandardTerms();
+  std::set<std::string> names;
+  for (const auto& t : terms) {
+    EXPECT_TRUE(names.insert(t->name()).second) << t->name() << " appears twice";
+    EXPECT_GT(std::string(t->equation()).size(), 0u) << t->name();
+  }
+  for (const char* expected : {"body_tracking", "foothold_tracking", "foot_force_regularization",
+                               "landing_regularization", "hand_wrench_regularization", "arm_reach", "leg_reach",
+                               "ditch_avoidance", "allowed_regions", "unilateral", "friction_pyramid"}) {
+    EXPECT_EQ(names.count(expected), 1u) << expected;
+  }
+}
+
+// Every term, every stage (0..N), three random points: the analytic Jacobian over all of [x_k | u_k]
+// (so a dependence a term forgot to declare shows as a mismatch) against central differences.
+TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) {
+  std::set<std::string> written;
+  long compared = 0, differing_bits = 0;
+  for (unsigned seed : {1u, 2u, 3u}) {
+    Problem pb;
+    Build(pb, seed);
+    for (const auto& term : pb.ocp.model().terms) {
+      for (int k = 0; k <= kN; ++k) {
+        const std::vector<Block> blocks = Record(pb.ocp, *term, pb.it, k);
+        if (blocks.empty()) continue;
+        written.insert(term->name());
+        const std::vector<Eigen::MatrixXd> fd = FiniteDifferenceJacobians(pb.ocp, *term, pb.it, k, blocks.size());
+        ASSERT_EQ(fd.size(), blocks.size());
+        for (size_t b = 0; b < blocks.size(); ++b) {
+          for (int r = 0; r < blocks[b].rows; ++r) {
+            for (int c = 0; c < fd[b].cols(); ++c) {
+              const double an = blocks[b].J(r, c), num = fd[b](r, c);
+              if (an != 0.0) {
+                ++compared;
+                if (an != num) ++differing_bits;
+              }
+              // Central differences with h = 1e-6: truncation ~1e-12 |h'''|, rounding ~1e-10 |h| / 1e-6.
+              const double tol = 1e-6 * std::max(1.0, std::abs(an)) + 1e-9 * std::max(1.0, blocks[b].h.norm());
+              ASSERT_NEAR(an, num, tol) << term->name() << " stage " << k << " block " << b << " row " << r
+                                        << " column " << c << " (" << (c < pb.ocp.dims().nx[Z(k)] ? "x" : "u") << ")";
+            }
+          }
+        }
+      }
+    }
+  }
+  // The two computations are genuinely different (not the same code compared with itself) ...
+  EXPECT_GT(differing_bits, compared / 2) << "of " << compared << " nonzero entries";
+  // ... and every term was exercised.
+  for (const auto& term : StandardTerms()) EXPECT_EQ(written.count(term->name()), 1u) << term->name() << " wrote nothing";
+}
+
+// The QP's Hessian blocks are the Gauss-Newton model: sum over least-squares blocks of 2 J' W J and
+// over penalized rows of S''(h) J_r' J_r, with J from finite differences, placed as Q (x x), R (u u)
+// and S (u x). Its gradient blocks are 2 J' W h and S'(h) J_r'.
+TEST(Terms, GaussNewtonBlocksEqualJtWJAndJtSppJFromFiniteDifferenceJacobians) {
+  Problem pb;
+  Build(pb, 4);
+  OcpQp qp;
+  qp.Resize(pb.ocp.dims());
+  pb.ocp.Linearize(pb.it, qp);
+  const PenaltyFamilies& pen = pb.ocp.settings().penalty;
+  for (int k = 0; k <= kN; ++k) {
+    const int nx = pb.ocp.dims().nx[Z(k)], nu = pb.ocp.dims().nu[0];
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(nx + nu, nx + nu);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(nx + nu);
+    for (const auto& term : pb.ocp.model().terms) {
+      const std::vector<Block> blocks = Record(pb.ocp, *term, pb.it, k);
+      if (blocks.empty()) continue;
+      const std::vector<Eigen::MatrixXd> fd = FiniteDifferenceJacobians(pb.ocp, *term, pb.it, k, blocks.size());
+      ASSERT_EQ(fd.size(), blocks.size());
+      for (size_t b = 0; b < blocks.size(); ++b) {
+        const Block& blk = blocks[b];
+        if (!blk.inequality) {
+          H += 2.0 * fd[b].transpose() * blk.weight.asDiagonal() * fd[b];
+          g += 2.0 * fd[b].transpose() * blk.weight.cwiseProduct(blk.h);
+        } else {
+          for (int r = 0; r < blk.rows; ++r) {
+            const PenaltyValue s = Penalty(blk.h[r], pen[blk.family]);
+            H += s.d2 * fd[b].row(r).transpose() * fd[b].row(r);
+            g += s.d1 * fd[b].row(r).transpose();
+          }
+        }
+      }
+    }
+    auto near = [](const Eigen::MatrixXd& an, const Eigen::MatrixXd& ex, const std::string& what) {
+      const double scale = std::max(1.0, ex.cwiseAbs().maxCoeff());
+      EXPECT_LT((an - ex).cwiseAbs().maxCoeff(), 1e-5 * scale) << what;
+    };
+    const std::string at = " at stage " + std::to_string(k);
+    near(qp.Q[Z(k)], H.topLeftCorner(nx, nx), "Q" + at);
+    near(qp.q[Z(k)], g.head(nx), "q" + at);
+    if (k < kN) {
+      near(qp.R[Z(k)], H.bottomRightCorner(nu, nu), "R" + at);
+      near(qp.S[Z(k)], H.bottomLeftCorner(nu, nx), "S" + at);
+      near(qp.r[Z(k)], g.tail(nu), "r" + at);
+    }
+  }
+}
+
+// The defect map of stage k in the QP's tangent coordinates: f(x_k, u_k) (-) x_{k+1} for the bodies
+// (BoxMinus on the orientation), and the landing map minus the next foot state for the feet.
+Eigen::VectorXd Defect(const OcpProblem& ocp, const OcpIterate& it, int k) {
+  TeamInput u(Z(kR));
+  ocp.PaperInput(it, k, u);
+  TeamState next(Z(kR + 1));
+  DiscreteStep(ocp.team(), ocp.settings().dt, it.x[Z(k)], u, ocp.contacts()[Z(k)], next);
+  Eigen::VectorXd d(ocp.dims().nx[Z(k + 1)]);
+  for (int b = 0; b <= kR; ++b) {
+    const BodyState& x1 = it.x[Z(k + 1)][Z(b)];
+    d.segment<12>(BodyStateOffset(b)) << next[Z(b)].p - x1.p, BoxMinus(next[Z(b)].q, x1.q), next[Z(b)].v - x1.v,
+        next[Z(b)].w - x1.w;
+  }
+  for (int i = 1; i <= kR; ++i) {
+    for (int f = 0; f < kNumFeet; ++f) {
+      const bool touchdown = !ocp.contacts()[Z(k)][Z(i - 1)][Z(f)] && ocp.contacts()[Z(k + 1)][Z(i - 1)][Z(f)];
+      const Vec2 landed = touchdown ? it.u[Z(k)][Z(i - 1)].land_W[Z(f)] : it.feet[Z(k)][Z(i - 1)][Z(f)];
+      d.segment<2>(RobotFootStateOffset(i, f)) = landed - it.feet[Z(k + 1)][Z(i - 1)][Z(f)];
+    }
+  }
+  return d;
+}
+
+TEST(Terms, DynamicsRowsAAndBMatchCentralDifferencesAtEveryStage) {
+  Problem pb;
+  Build(pb, 6);
+  pb.ocp.RollOutFeet(pb.it);  // foot states consistent with the landing map, as on every iterate
+  OcpQp qp;
+  qp.Resize(pb.ocp.dims());
+  pb.ocp.Linearize(pb.it, qp);
+  const double h = 1e-6;
+  for (int k = 0; k < kN; ++k) {
+    const int nx = pb.ocp.dims().nx[Z(k)], nu = pb.ocp.dims().nu[Z(k)];
+    const Eigen::VectorXd d0 = Defect(pb.ocp, pb.it, k);
+    EXPECT_LT((qp.b[Z(k)] - d0).cwiseAbs().maxCoeff(), 1e-12) << "b at stage " << k;
+    for (int j = 0; j < nx + nu; ++j) {
+      Eigen::VectorXd dx = Eigen::VectorXd::Zero(nx), du = Eigen::VectorXd::Zero(nu);
+      (j < nx ? dx[j] : du[j - nx]) = h;
+      const Eigen::VectorXd fd =
+          (Defect(pb.ocp, Perturbed(pb.it, k, dx, du), k) - Defect(pb.ocp, Perturbed(pb.it, k, -dx, -du), k)) / (2 * h);
+      const Eigen::VectorXd an = j < nx ? Eigen::VectorXd(qp.A[Z(k)].col(j)) : Eigen::VectorXd(qp.B[Z(k)].col(j - nx));
+      for (int row = 0; row < fd.size(); ++row) {
+        ASSERT_NEAR(an[row], fd[row], 1e-6 * std::max(1.0, std::abs(an[row])))
+            << (j < nx ? "A" : "B") << " stage " << k << " row " << row << " column " << (j < nx ? j : j - nx);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace caravan
