@@ -182,25 +182,98 @@ TEST(DynamicsInvariants, LieStepKeepsUnitNormAtHighAngularVelocity) {
   EXPECT_LT(worst, 1e-12);
 }
 
-// Total linear and angular momentum (about the world origin) and their rates.
-struct Momentum {
-  Vec3 linear, angular;
+// A wrench as a force and a moment about a fixed world point.
+struct Wrench {
+  Vec3 force = Vec3::Zero();
+  Vec3 moment = Vec3::Zero();
 };
-Momentum TeamMomentumRate(const TeamDescription& team, const TeamState& x,
-                          const std::vector<BodyAcceleration>& acc) {
-  Momentum rate{Vec3::Zero(), Vec3::Zero()};
+// Sums of the magnitudes of the terms of a force and a moment balance: the scale of their rounding.
+struct Magnitudes {
+  double force = 0.0, moment = 0.0;
+};
+
+// Rates of the team's total linear momentum sum m v and angular momentum about the fixed world point
+// c, sum (p - c) x m v + R I Omega, from the continuous accelerations: d/dt ((p - c) x m v) =
+// (p - c) x m a (v x m v = 0) and d/dt (R I Omega) = R (I Omega-dot + Omega x I Omega).
+// `scale` receives the sum of the magnitudes of the terms, the size of their rounding errors.
+Wrench TeamMomentumRate(const TeamDescription& team, const TeamState& x, const std::vector<BodyAcceleration>& acc,
+                        const Vec3& c, Magnitudes& scale) {
+  Wrench rate;
   for (size_t b = 0; b < x.size(); ++b) {
     const double m = b == 0 ? team.payload.mass : team.robots[b - 1].mass;
     const Mat3& inertia = b == 0 ? team.payload.inertia : team.robots[b - 1].inertia;
-    rate.linear += m * acc[b].a;
-    // d/dt (p x m v + R I w) = p x m a + R (w x I w + I wdot)
-    rate.angular +=
-        x[b].p.cross(m * acc[b].a) + x[b].q * (x[b].w.cross(inertia * x[b].w) + inertia * acc[b].wdot);
+    const Vec3 linear = m * acc[b].a;
+    const Vec3 orbital = (x[b].p - c).cross(linear);
+    const Vec3 spin = x[b].q * (inertia * acc[b].wdot + x[b].w.cross(inertia * x[b].w));
+    rate.force += linear;
+    rate.moment += orbital + spin;
+    scale.force += linear.norm();
+    scale.moment += orbital.norm() + spin.norm();
   }
   return rate;
 }
 
+// The external wrench on the team about c: the ground forces of the stance feet, acting at the feet
+// p + r_f, and the weights, acting at the centres of mass. The hand wrenches are internal: robot i
+// receives (f_h, tau_h) at its hand p^i + r_h^i = p^0 + R^0 p_B0 (HandPosition), the payload
+// (-f_h, -tau_h) at that same point, so they cancel in both sums. Written from the paper's model,
+// not from dynamics.cpp.
+Wrench ExternalWrench(const TeamDescription& team, const TeamState& x, const TeamInput& u, const TeamContacts& s,
+                      const Vec3& c, Magnitudes& scale) {
+  Wrench ext;
+  for (size_t b = 0; b < x.size(); ++b) {
+    const double m = b == 0 ? team.payload.mass : team.robots[b - 1].mass;
+    const Vec3 weight = m * team.gravity;
+    ext.force += weight;
+    ext.moment += (x[b].p - c).cross(weight);
+    scale.force += weight.norm();
+    scale.moment += (x[b].p - c).cross(weight).norm();
+  }
+  for (size_t i = 0; i < u.size(); ++i) {
+    for (size_t f = 0; f < kNumFeet; ++f) {
+      if (!s[i][f]) continue;
+      const Vec3 foot = x[i + 1].p + u[i].r_W[f];
+      const Vec3 moment = (foot - c).cross(u[i].f_W[f]);
+      ext.force += u[i].f_W[f];
+      ext.moment += moment;
+      scale.force += u[i].f_W[f].norm();
+      scale.moment += moment.norm();
+    }
+  }
+  return ext;
+}
+
+TEST(DynamicsInvariants, MomentumChangesByTheStanceForcesAndTheWeightsOnly) {
+  // Newton-Euler for the whole team, with feet in contact and gravity: the momentum rates equal the
+  // external wrench (stance forces at the feet, weights at the CoMs) and the hand wrenches cancel.
+  // Random states, contact flags, foot positions, foot forces and hand wrenches; 1-4 robots.
+  std::mt19937 rng(5);
+  int stance_feet = 0;
+  for (int num_robots = 1; num_robots <= 4; ++num_robots) {
+    for (int trial = 0; trial < 10; ++trial) {
+      const Problem pb = RandomProblem(num_robots, rng);
+      const Vec3 c = testing::RandomVec3(rng, 3.0);  // any fixed world point
+      std::vector<BodyAcceleration> acc(pb.x.size());
+      ContinuousDynamics(pb.team, pb.x, pb.u, pb.s, acc);
+      Magnitudes scale;
+      const Wrench rate = TeamMomentumRate(pb.team, pb.x, acc, c, scale);
+      const Wrench ext = ExternalWrench(pb.team, pb.x, pb.u, pb.s, c, scale);
+      // Rounding only: a few ulps of the largest terms summed.
+      EXPECT_LT((rate.force - ext.force).norm(), 1e-12 * scale.force) << num_robots << " robots, trial " << trial;
+      EXPECT_LT((rate.moment - ext.moment).norm(), 1e-12 * scale.moment)
+          << num_robots << " robots, trial " << trial;
+      for (const auto& s : pb.s) {
+        for (bool b : s) stance_feet += b ? 1 : 0;
+      }
+    }
+  }
+  // The property was tested with many stance feet, not only with all feet in swing.
+  EXPECT_GT(stance_feet, 40);
+}
+
 TEST(DynamicsInvariants, HandWrenchesAreInternalForces) {
+  // The same balance with the feet removed and no gravity: the hand wrenches alone do accelerate the
+  // bodies, yet leave both momenta constant.
   std::mt19937 rng(5);
   for (int num_robots = 1; num_robots <= 4; ++num_robots) {
     Problem pb = RandomProblem(num_robots, rng);
@@ -208,10 +281,10 @@ TEST(DynamicsInvariants, HandWrenchesAreInternalForces) {
     for (auto& s : pb.s) s = {false, false, false, false};  // feet removed
     std::vector<BodyAcceleration> acc(pb.x.size());
     ContinuousDynamics(pb.team, pb.x, pb.u, pb.s, acc);
-    const Momentum rate = TeamMomentumRate(pb.team, pb.x, acc);
-    EXPECT_LT(rate.linear.norm(), 1e-10);
-    EXPECT_LT(rate.angular.norm(), 1e-9);
-    // Sanity: the hand wrenches do accelerate the bodies.
+    Magnitudes scale;
+    const Wrench rate = TeamMomentumRate(pb.team, pb.x, acc, Vec3::Zero(), scale);
+    EXPECT_LT(rate.force.norm(), 1e-12 * scale.force);
+    EXPECT_LT(rate.moment.norm(), 1e-12 * scale.moment);
     EXPECT_GT(acc[0].a.norm(), 0.1);
   }
 }

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
+#include <memory>
+#include <random>
 
 #include "caravan/model/dynamics.hpp"
 #include "caravan/qp/riccati.hpp"
@@ -28,6 +31,18 @@ Loop StandingTeam(int robots, const Gait& gait) {
   l.team = testing::BeamTeam(robots);
   for (int i = 0; i < robots; ++i) l.gaits.emplace_back(gait, 0.0);
   testing::StandingMeasurement(l.team, 0.0, 0.0, l.x, l.feet);
+  return l;
+}
+
+// The same team standing on `ground`: raised by the ground height under the payload, each foot on the
+// ground under its (x, y).
+Loop StandingTeamOn(const HeightMap& ground, int robots, const Gait& gait) {
+  Loop l = StandingTeam(robots, gait);
+  const double z0 = ground.Height(0.0, 0.0);
+  for (auto& body : l.x) body.p.z() += z0;
+  for (auto& feet_i : l.feet) {
+    for (auto& foot : feet_i) foot.z() = ground.Height(foot.x(), foot.y());
+  }
   return l;
 }
 
@@ -72,23 +87,92 @@ TEST(Mpc, TwoRobotsStandingStillConvergeAndCarryTheWeight) {
   }
 }
 
-TEST(Mpc, NegatingTheMeasuredQuaternionGivesTheSamePlan) {
+// The measurement with the quaternions of the bodies in `negate` (bit b for body b) negated: the
+// same orientations, as an estimator may report them.
+TeamState NegateQuaternions(const TeamState& x, unsigned negate) {
+  TeamState out = x;
+  for (size_t b = 0; b < out.size(); ++b) {
+    if ((negate >> b) & 1u) out[b].q.coeffs() = -out[b].q.coeffs();
+  }
+  return out;
+}
+
+// Every place q enters the problem is sign-invariant: rotations (R(-q) = R(q)), the defects'
+// BoxMinus (QuatLog takes the w >= 0 hemisphere) and (12b)'s min over signs. So the sign alignment of
+// (1b) (paper §IV-A) changes no optimization result in this formulation: what it decides is the sign
+// of the plan's stage-0 quaternions, which without it would be the measurement's and could differ
+// from stages 1..N (those keep the warm start's). These tests compare coefficients, never through
+// the sign-invariant BoxMinus.
+TEST(Mpc, PlanQuaternionsKeepTheWarmStartSignWhateverSignIsMeasured) {
   Loop l = StandingTeam(2, Gait::Trot());
-  Mpc a(l.team, Terrain{}, l.gaits, {{0.0, {0.2, 0.0, 0.1}}});
-  Mpc b(l.team, Terrain{}, l.gaits, {{0.0, {0.2, 0.0, 0.1}}});
+  Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.2, 0.0, 0.4}}});
   TeamState x = l.x;
   Feet feet = l.feet;
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<unsigned> mask(0u, (1u << x.size()) - 1u);
+  MpcPlan previous;
+  int flipped = 0;  // bodies measured with the sign opposite to the warm start's
+  for (int step = 0; step < 15; ++step) {
+    const TeamState measured = NegateQuaternions(x, mask(rng));
+    const MpcPlan& plan = mpc.Step(step / 30.0, measured, feet);
+    for (size_t b = 0; b < x.size(); ++b) {
+      // x_0 is the measurement (1b), up to the sign of all four coefficients.
+      const Eigen::Vector4d q0 = plan.x[0][b].q.coeffs(), qm = measured[b].q.coeffs();
+      EXPECT_LT(std::min((q0 - qm).norm(), (q0 + qm).norm()), 1e-12) << "step " << step << " body " << b;
+      if (step > 0) {
+        // ... with the sign of the warm start, the previous plan's stage 1.
+        const Eigen::Vector4d warm = previous.x[1][b].q.coeffs();
+        EXPECT_GT(q0.dot(warm), 0.0) << "step " << step << " body " << b;
+        flipped += qm.dot(warm) < 0.0 ? 1 : 0;
+      }
+      // Continuous along the horizon: neighbouring stages differ by a small rotation, never by a sign.
+      for (size_t k = 0; k + 1 < plan.x.size(); ++k) {
+        EXPECT_GT(plan.x[k][b].q.coeffs().dot(plan.x[k + 1][b].q.coeffs()), 0.0)
+            << "step " << step << " body " << b << " stage " << k;
+      }
+    }
+    previous = plan;
+    Advance(l, plan, x, feet);
+  }
+  EXPECT_GT(flipped, 5);  // the alignment had something to do
+  EXPECT_GT(std::abs(Yaw(x[0].q)), 0.05);  // and the orientations did change
+}
+
+TEST(Mpc, NegatingTheMeasuredQuaternionOnlyNegatesThePlanQuaternions) {
+  // Two controllers, one measuring some quaternions with the other sign at every other step: the
+  // plans agree coefficient by coefficient, except that each body's quaternions carry one sign,
+  // set by the first (cold-start) measurement and kept by the alignment at every later step.
+  Loop l = StandingTeam(2, Gait::Trot());
+  Mpc a(l.team, Terrain{}, l.gaits, {{0.0, {0.2, 0.0, 0.4}}});
+  Mpc b(l.team, Terrain{}, l.gaits, {{0.0, {0.2, 0.0, 0.4}}});
+  TeamState x = l.x;
+  Feet feet = l.feet;
+  const unsigned even_bodies = 0b101u, odd_bodies = 0b010u;
+  // Body j is negated at the steps with step + j even, so at step 0 the payload and robot 2.
+  const std::vector<double> sign = {-1.0, 1.0, -1.0};
+  auto close = [](const auto& u, const auto& v) {
+    return (u - v).norm() <= 1e-12 * std::max(1.0, v.norm());
+  };
   for (int step = 0; step < 10; ++step) {
     const double t = step / 30.0;
-    TeamState negated = x;
-    for (auto& body : negated) body.q.coeffs() = -body.q.coeffs();
     const MpcPlan& pa = a.Step(t, x, feet);
-    const MpcPlan& pb = b.Step(t, step % 2 == 0 ? negated : x, feet);
+    const MpcPlan& pb = b.Step(t, NegateQuaternions(x, step % 2 == 0 ? even_bodies : odd_bodies), feet);
     for (size_t k = 0; k < pa.x.size(); ++k) {
-      for (size_t i = 0; i < pa.x[k].size(); ++i) {
-        EXPECT_LT((pa.x[k][i].p - pb.x[k][i].p).norm(), 1e-12);
-        EXPECT_LT((pa.x[k][i].v - pb.x[k][i].v).norm(), 1e-12);
-        EXPECT_LT(BoxMinus(pa.x[k][i].q, pb.x[k][i].q).norm(), 1e-12);
+      for (size_t j = 0; j < pa.x[k].size(); ++j) {
+        const BodyState &xa = pa.x[k][j], &xb = pb.x[k][j];
+        EXPECT_TRUE(close(xb.q.coeffs(), sign[j] * xa.q.coeffs())) << "step " << step << " stage " << k << " body " << j;
+        EXPECT_TRUE(close(xb.p, xa.p) && close(xb.v, xa.v) && close(xb.w, xa.w)) << "step " << step << " stage " << k;
+      }
+    }
+    for (size_t k = 0; k < pa.u.size(); ++k) {
+      for (size_t i = 0; i < pa.u[k].size(); ++i) {
+        const RobotInput &ua = pa.u[k][i], &ub = pb.u[k][i];
+        EXPECT_TRUE(close(ub.f_h, ua.f_h) && close(ub.tau_h, ua.tau_h)) << "step " << step << " stage " << k;
+        for (int f = 0; f < kNumFeet; ++f) {
+          EXPECT_TRUE(close(ub.f_W[static_cast<size_t>(f)], ua.f_W[static_cast<size_t>(f)]) &&
+                      close(ub.r_W[static_cast<size_t>(f)], ua.r_W[static_cast<size_t>(f)]))
+              << "step " << step << " stage " << k;
+        }
       }
     }
     Advance(l, pa, x, feet);
@@ -119,28 +203,87 @@ TEST(Mpc, NextProblemStartsFromTheShiftedPlan) {
   EXPECT_EQ(warm.x[0][1].p, x[1].p);
 }
 
-TEST(Mpc, TouchdownAndStanceConstraintsHoldOnEveryPlan) {
+// How many times each foot property below was checked.
+struct FootChecks {
+  int touchdowns = 0, stance_pairs = 0, at_measurement = 0;
+  double z_min = std::numeric_limits<double>::infinity(), z_max = -std::numeric_limits<double>::infinity();
+};
+
+// (6), (7) and p_{-1,f} (paper §III-B) on one plan, from its public outputs only: the paper's foot
+// position p_k + r_{k,f} (plan.x, plan.u[k][i].r_W) against the ground the test built, and against
+// plan.feet_W. Stage N has no input, so no r_{N,f}.
+void ExpectPlannedFeetObeyTouchdownAndStance(const MpcPlan& plan, const HeightMap& ground, const Feet& measured,
+                                             FootChecks& n, int step) {
+  constexpr double kTol = 1e-12;  // metres; p + (p_f - p) rounds p_f by a few ulps
+  const size_t N = plan.u.size();
+  for (size_t i = 0; i < measured.size(); ++i) {
+    for (size_t f = 0; f < kNumFeet; ++f) {
+      auto foot = [&](size_t k) { return Vec3(plan.x[k][i + 1].p + plan.u[k][i].r_W[f]); };
+      bool since_measurement = true;  // in stance at every stage 0..k
+      for (size_t k = 0; k < N; ++k) {
+        const bool stance = plan.contacts[k][i][f];
+        since_measurement = since_measurement && stance;
+        if (!stance) continue;
+        const Vec3 p_f = foot(k);
+        EXPECT_LT((plan.feet_W[k][i][f] - p_f).norm(), kTol) << "step " << step << " stage " << k;
+        if (since_measurement) {
+          // p_{-1,f} is the measured foot, and (7) keeps it there for the whole stance.
+          EXPECT_LT((p_f - measured[i][f]).norm(), kTol) << "step " << step << " stage " << k << " robot " << i + 1
+                                                          << " foot " << kFootNames[f];
+          ++n.at_measurement;
+        } else if (!plan.contacts[k - 1][i][f]) {
+          // (6): a touchdown lands on the ground.
+          EXPECT_NEAR(p_f.z(), ground.Height(p_f.x(), p_f.y()), kTol)
+              << "step " << step << " stage " << k << " robot " << i + 1 << " foot " << kFootNames[f];
+          n.z_min = std::min(n.z_min, p_f.z());
+          n.z_max = std::max(n.z_max, p_f.z());
+          ++n.touchdowns;
+        }
+        if (k > 0 && plan.contacts[k - 1][i][f]) {
+          // (7): a stance foot does not move.
+          EXPECT_LT((p_f - foot(k - 1)).norm(), kTol)
+              << "step " << step << " stage " << k << " robot " << i + 1 << " foot " << kFootNames[f];
+          ++n.stance_pairs;
+        }
+      }
+      const PlannedFoothold& td = plan.next_touchdown[i][f];
+      if (td.valid) {
+        const auto k = static_cast<size_t>(std::lround((td.time - plan.t0) / plan.dt));
+        EXPECT_LT((td.p_W - plan.feet_W[k][i][f]).norm(), kTol) << "step " << step;
+        EXPECT_NEAR(td.p_W.z(), ground.Height(td.p_W.x(), td.p_W.y()), kTol) << "step " << step;
+        if (k < N) {
+          EXPECT_LT((td.p_W - foot(k)).norm(), kTol) << "step " << step;
+        }
+      }
+    }
+  }
+}
+
+TEST(Mpc, PlannedFeetLandOnTheGroundAndStayPutInStance) {
   // (6) and (7) are carried by the foot-state reformulation; they must hold exactly on every plan,
-  // not only at convergence, including across liftoffs and touchdowns.
+  // not only at convergence, including across liftoffs and touchdowns. Checked in the test from the
+  // plan's outputs against the ground it was given: a ramp, so that the foot heights vary.
+  const auto ramp = std::make_shared<RampTerrain>(0.06, 0.05, 0.0, 0.02);  // z from 0.02 to 0.08 m
+  Terrain terrain;
+  terrain.height = ramp;
   for (const Gait& gait : {Gait::Trot(), Gait::Crawl()}) {
-    Loop l = StandingTeam(2, gait);
-    Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}});
+    Loop l = StandingTeamOn(*ramp, 2, gait);
+    Mpc mpc(l.team, terrain, l.gaits, {{0.0, {0.3, 0.0, 0.0}}});
     TeamState x = l.x;
     Feet feet = l.feet;
-    int touchdowns = 0;
+    FootChecks n;
     for (int step = 0; step < 45; ++step) {
       const MpcPlan& plan = mpc.Step(step / 30.0, x, feet);
-      EXPECT_LT(mpc.stats().max_violation[static_cast<int>(ConstraintKind::kTouchdown)], 1e-9) << step;
-      EXPECT_LT(mpc.stats().max_violation[static_cast<int>(ConstraintKind::kStance)], 1e-9) << step;
+      ExpectPlannedFeetObeyTouchdownAndStance(plan, *ramp, feet, n, step);
       // The structural block pattern given to the Riccati solver covers every QP.
       EXPECT_EQ(mpc.stats().qp_dense_fallbacks, 0) << step;
-      for (const auto& feet_i : plan.next_touchdown) {
-        for (const auto& td : feet_i) touchdowns += td.valid ? 1 : 0;
-      }
       Advance(l, plan, x, feet);
     }
-    EXPECT_GT(touchdowns, 0) << gait.name;
-    EXPECT_GT(x[0].p.x(), 0.2) << gait.name;  // the team did walk
+    EXPECT_GT(n.touchdowns, 50) << gait.name;
+    EXPECT_GT(n.stance_pairs, 1000) << gait.name;
+    EXPECT_GT(n.at_measurement, 500) << gait.name;
+    EXPECT_GT(n.z_max - n.z_min, 0.01) << gait.name;  // the landings are at different heights
+    EXPECT_GT(x[0].p.x(), 0.2) << gait.name;           // the team did walk
   }
 }
 
