@@ -65,21 +65,31 @@ class GaussNewtonSink final : public ResidualSink {
 
  private:
   void AddGradient(const VarBlock& v, const Vec3& g) {
-    if (v.input) {
-      if (!terminal_) qp_.r[k_].segment(v.offset, v.size) += g.head(v.size);
+    if (v.input && terminal_) return;
+    Eigen::VectorXd& out = v.input ? qp_.r[k_] : qp_.q[k_];
+    if (v.size == 3) {
+      out.segment<3>(v.offset) += g;
     } else {
-      qp_.q[k_].segment(v.offset, v.size) += g.head(v.size);
+      out.segment(v.offset, v.size) += g.head(v.size);
     }
   }
   void AddHessian(const VarBlock& a, const VarBlock& b, const Mat3& h) {
+    Eigen::MatrixXd* out = nullptr;
     if (!a.input && !b.input) {
-      qp_.Q[k_].block(a.offset, b.offset, a.size, b.size) += h.topLeftCorner(a.size, b.size);
+      out = &qp_.Q[k_];
     } else if (terminal_) {
       return;
     } else if (a.input && b.input) {
-      qp_.R[k_].block(a.offset, b.offset, a.size, b.size) += h.topLeftCorner(a.size, b.size);
+      out = &qp_.R[k_];
     } else if (a.input) {
-      qp_.S[k_].block(a.offset, b.offset, a.size, b.size) += h.topLeftCorner(a.size, b.size);
+      out = &qp_.S[k_];  // S is nu x nx: the (input, state) blocks; (state, input) is its transpose
+    } else {
+      return;
+    }
+    if (a.size == 3 && b.size == 3) {
+      out->block<3, 3>(a.offset, b.offset) += h;
+    } else {
+      out->block(a.offset, b.offset, a.size, b.size) += h.topLeftCorner(a.size, b.size);
     }
   }
 
@@ -98,6 +108,7 @@ class ViolationSink final : public ResidualSink {
     for (int row = 0; row < r.rows; ++row) slot = std::max(slot, r.h(row));
   }
   bool wants_jacobians() const override { return false; }
+  bool wants_costs() const override { return false; }
   std::array<double, kNumPenaltyFamilies> max_h{};
 };
 
@@ -241,7 +252,10 @@ void EvaluateTerms(const OcpModel& model, const OcpSchedule& schedule, const Ocp
                        ws.R_WB.data(),
                        ws.foot_terrain.data(),
                        ws.p_WF.data()};
-  for (const auto& term : model.terms) term->Evaluate(view, sink);
+  const bool costs = sink.wants_costs();
+  for (const auto& term : model.terms) {
+    if (costs || term->is_constraint()) term->Evaluate(view, sink);
+  }
 }
 
 double StageCost(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,

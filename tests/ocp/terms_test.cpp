@@ -217,6 +217,8 @@ TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) {
         const std::vector<Eigen::MatrixXd> fd = FiniteDifferenceJacobians(pb.ocp, *term, pb.it, k, blocks.size());
         ASSERT_EQ(fd.size(), blocks.size());
         for (size_t b = 0; b < blocks.size(); ++b) {
+          // The violation report skips cost terms: a constraint writes inequalities only, a cost none.
+          EXPECT_EQ(blocks[b].inequality, term->is_constraint()) << term->name();
           for (int r = 0; r < blocks[b].rows; ++r) {
             for (int c = 0; c < fd[b].cols(); ++c) {
               const double an = blocks[b].J(r, c), num = fd[b](r, c);

@@ -78,6 +78,8 @@ class ResidualSink {
   virtual void Inequality(PenaltyFamily family, const Residual& r) = 0;
   /// False when the sink needs no Jacobians (a term may then skip computing them).
   virtual bool wants_jacobians() const { return true; }
+  /// False when the sink reads only inequalities (the violation report): cost terms are skipped.
+  virtual bool wants_costs() const { return true; }
 };
 
 /// What every term reads at stage k, computed once per stage before the terms run (Crocoddyl's
@@ -110,6 +112,8 @@ class StageTerm {
   virtual const char* name() const = 0;
   /// Where the term comes from: "(8a)", "(12a)-(12d)", or "not in the paper".
   virtual const char* equation() const = 0;
+  /// True for a term that writes only inequalities (a constraint), false for a cost term.
+  virtual bool is_constraint() const = 0;
   /// Writes every residual block of stage `view.k` into `sink`. Must not allocate.
   virtual void Evaluate(const StageView& view, ResidualSink& sink) const = 0;
 };

@@ -7,7 +7,7 @@ namespace {
 /// region nearest to it, each face a . p + b <= 0 scaled to a distance, (a . p + b) / |a| <= 0.
 class AllowedRegions final : public NamedTerm {
  public:
-  AllowedRegions() : NamedTerm("allowed_regions", "not in the paper (generalizes (11))") {}
+  AllowedRegions() : NamedTerm("allowed_regions", "not in the paper (generalizes (11))", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     const Terrain& terrain = v.model.terrain;
     if (!v.model.settings.constraints.regions || terrain.allowed_regions.empty()) return;

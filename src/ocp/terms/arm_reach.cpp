@@ -7,7 +7,7 @@ namespace {
 /// robot i's CoM (the hand is fixed to the payload). At every stage, the terminal one included.
 class ArmReach final : public NamedTerm {
  public:
-  ArmReach() : NamedTerm("arm_reach", "(8b)") {}
+  ArmReach() : NamedTerm("arm_reach", "(8b)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (!v.model.settings.constraints.arm_reach) return;
     const TeamDescription& team = v.model.team;

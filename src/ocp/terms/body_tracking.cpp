@@ -6,7 +6,7 @@ namespace {
 /// (12a)-(12d): every body tracks its reference; the payload weighted by w^0, the terminal stage by w_N.
 class BodyTracking final : public NamedTerm {
  public:
-  BodyTracking() : NamedTerm("body_tracking", "(12a)-(12d)") {}
+  BodyTracking() : NamedTerm("body_tracking", "(12a)-(12d)", false) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     const CostWeights& w = v.model.settings.weights;
     const int R = v.model.team.num_robots();

@@ -7,7 +7,7 @@ namespace {
 /// Ditches farther than the family's blend width give S = 0 and no violation, so they are skipped.
 class DitchAvoidance final : public NamedTerm {
  public:
-  DitchAvoidance() : NamedTerm("ditch_avoidance", "(11)") {}
+  DitchAvoidance() : NamedTerm("ditch_avoidance", "(11)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     const Terrain& terrain = v.model.terrain;
     if (!v.model.settings.constraints.ditches || terrain.ditches.empty()) return;

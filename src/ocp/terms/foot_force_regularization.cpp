@@ -8,7 +8,7 @@ namespace {
 /// W_f ~ 1e-8) keeps the QP well conditioned.
 class FootForceRegularization final : public NamedTerm {
  public:
-  FootForceRegularization() : NamedTerm("foot_force_regularization", "(13a)") {}
+  FootForceRegularization() : NamedTerm("foot_force_regularization", "(13a)", false) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal) return;
     const CostWeights& w = v.model.settings.weights;

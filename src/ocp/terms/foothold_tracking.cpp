@@ -7,7 +7,7 @@ namespace {
 /// on the terrain (relative to the reference CoM). Not at the terminal stage (it has no inputs).
 class FootholdTracking final : public NamedTerm {
  public:
-  FootholdTracking() : NamedTerm("foothold_tracking", "(13a)") {}
+  FootholdTracking() : NamedTerm("foothold_tracking", "(13a)", false) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal) return;
     const CostWeights& w = v.model.settings.weights;

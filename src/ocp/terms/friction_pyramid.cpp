@@ -7,7 +7,7 @@ namespace {
 /// tangents t in {t_xz, t_yz} (four rows, in newtons).
 class FrictionPyramid final : public NamedTerm {
  public:
-  FrictionPyramid() : NamedTerm("friction_pyramid", "(10)") {}
+  FrictionPyramid() : NamedTerm("friction_pyramid", "(10)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal || !v.model.settings.constraints.friction) return;
     const double mu = v.model.settings.mu;

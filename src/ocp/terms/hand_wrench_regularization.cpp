@@ -6,7 +6,7 @@ namespace {
 /// (13b) hand wrench regularization |f_h|^2_{W_f} + |tau_h|^2_{W_tau}.
 class HandWrenchRegularization final : public NamedTerm {
  public:
-  HandWrenchRegularization() : NamedTerm("hand_wrench_regularization", "(13b)") {}
+  HandWrenchRegularization() : NamedTerm("hand_wrench_regularization", "(13b)", false) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal) return;
     const CostWeights& w = v.model.settings.weights;

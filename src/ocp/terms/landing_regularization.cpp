@@ -11,7 +11,7 @@ namespace {
 /// feet step out under the push), and the unused landing inputs have a defined optimum.
 class LandingRegularization final : public NamedTerm {
  public:
-  LandingRegularization() : NamedTerm("landing_regularization", "not in the paper") {}
+  LandingRegularization() : NamedTerm("landing_regularization", "not in the paper", false) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal) return;
     const Vec2 w_land = v.model.settings.weights.W_r.head<2>();

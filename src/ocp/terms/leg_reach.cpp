@@ -6,7 +6,7 @@ namespace {
 /// (8a) leg reach of every stance foot: |p_f - p - R hip| - l_f <= 0.
 class LegReach final : public NamedTerm {
  public:
-  LegReach() : NamedTerm("leg_reach", "(8a)") {}
+  LegReach() : NamedTerm("leg_reach", "(8a)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (!v.model.settings.constraints.leg_reach) return;
     Residual r;

@@ -22,13 +22,16 @@ std::unique_ptr<const StageTerm> MakeFrictionPyramid();     // (10)
 /// A term with a fixed name and equation; subclasses implement Evaluate.
 class NamedTerm : public StageTerm {
  public:
-  NamedTerm(const char* name, const char* equation) : name_(name), equation_(equation) {}
+  NamedTerm(const char* name, const char* equation, bool constraint)
+      : name_(name), equation_(equation), constraint_(constraint) {}
   const char* name() const override { return name_; }
   const char* equation() const override { return equation_; }
+  bool is_constraint() const override { return constraint_; }
 
  private:
   const char* name_;
   const char* equation_;
+  bool constraint_;
 };
 
 }  // namespace caravan::terms

@@ -7,7 +7,7 @@ namespace {
 /// (which moves with the foot state).
 class Unilateral final : public NamedTerm {
  public:
-  Unilateral() : NamedTerm("unilateral", "(9)") {}
+  Unilateral() : NamedTerm("unilateral", "(9)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal || !v.model.settings.constraints.unilateral) return;
     Residual r;
