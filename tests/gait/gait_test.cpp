@@ -61,6 +61,76 @@ std::string ThrownMessage(const std::function<void()>& f) {
   return "<no std::invalid_argument thrown>";
 }
 
+/// A builtin gait, its period and duty factor randomised unless it is stand.
+Gait RandomGait(std::mt19937& rng) {
+  static const std::vector<Gait> builtins = Builtins();
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Gait gait = builtins[static_cast<std::size_t>(rng() % builtins.size())];
+  if (gait.duty_factor < 1.0) {
+    gait.period = 0.3 + 0.9 * unit(rng);
+    gait.duty_factor = 0.3 + 0.65 * unit(rng);
+  }
+  return gait;
+}
+
+GaitPhase RandomPolicy(std::mt19937& rng) {
+  return rng() % 2 ? GaitPhase::kContinuous : GaitPhase::kRestart;
+}
+
+/// Every query of `a` and `b` at `time` agrees: exactly when tol == 0, else event times within tol
+/// (contact flags and progress are then compared only away from events).
+void ExpectSameQueries(const GaitSchedule& a, const GaitSchedule& b, double time, double tol,
+                       const std::string& label) {
+  const std::string what = label + " t " + std::to_string(time);
+  if (tol == 0.0) {
+    EXPECT_EQ(a.GaitAt(time).name, b.GaitAt(time).name) << what;
+    EXPECT_EQ(a.GaitAt(time).period, b.GaitAt(time).period) << what;
+    EXPECT_EQ(a.PhaseAt(time), b.PhaseAt(time)) << what;
+  }
+  bool near_event = false;
+  for (int f = 0; f < kNumFeet; ++f) {
+    const double events_a[] = {a.NextLiftoff(f, time), a.NextTouchdown(f, time),
+                               a.LastLiftoff(f, time), a.LastTouchdown(f, time)};
+    const double events_b[] = {b.NextLiftoff(f, time), b.NextTouchdown(f, time),
+                               b.LastLiftoff(f, time), b.LastTouchdown(f, time)};
+    for (int e = 0; e < 4; ++e) {
+      if (tol == 0.0 || std::isinf(events_b[e])) {
+        EXPECT_EQ(events_a[e], events_b[e]) << what << " foot " << f << " query " << e;
+      } else {
+        EXPECT_NEAR(events_a[e], events_b[e], tol) << what << " foot " << f << " query " << e;
+      }
+      near_event = near_event || (tol > 0.0 && std::abs(events_b[e] - time) <= 1e3 * tol);
+    }
+  }
+  if (near_event) return;
+  EXPECT_EQ(a.ContactsAt(time), b.ContactsAt(time)) << what;
+  for (int f = 0; f < kNumFeet; ++f) {
+    if (tol == 0.0) {
+      EXPECT_EQ(a.StanceProgressAt(f, time), b.StanceProgressAt(f, time)) << what;
+      EXPECT_EQ(a.SwingProgressAt(f, time), b.SwingProgressAt(f, time)) << what;
+    } else {
+      EXPECT_NEAR(a.StanceProgressAt(f, time), b.StanceProgressAt(f, time), 1e-6) << what;
+      EXPECT_NEAR(a.SwingProgressAt(f, time), b.SwingProgressAt(f, time), 1e-6) << what;
+    }
+  }
+}
+
+/// Longest stance of any foot that is in stance at the change time `t_change`, or that touches down
+/// or lifts off then: from its last touchdown at or before to its first liftoff after [s].
+double LongestStanceSpanning(const GaitSchedule& schedule, double t_change) {
+  double longest = 0.0;
+  for (int f = 0; f < kNumFeet; ++f) {
+    const double liftoff = schedule.NextLiftoff(f, t_change);
+    if (liftoff < schedule.NextTouchdown(f, t_change)) {  // in stance from t_change on
+      longest = std::max(longest, liftoff - schedule.LastTouchdown(f, t_change));
+    } else if (schedule.LastLiftoff(f, t_change) == t_change) {  // the stance ends at t_change
+      longest = std::max(longest,
+                         t_change - schedule.LastTouchdown(f, std::nextafter(t_change, -kInf)));
+    }
+  }
+  return longest;
+}
+
 // ------------------------------------------------------------------------------------------------
 // Gait value type
 
@@ -300,7 +370,7 @@ TEST(GaitPattern, CrawlLiftsOneLegAtATimeInTheOrderLhLfRhRf) {
 
 TEST(GaitSchedule, PhaseRestartsAtEachChangeAndIncludesPhaseShift) {
   GaitSchedule schedule(Gait::Trot(0.5, 0.6), 0.25);
-  schedule.ChangeGait(2.0, Gait::Crawl(1.2, 0.8));
+  schedule.ChangeGait(2.0, Gait::Crawl(1.2, 0.8), GaitPhase::kRestart);
   EXPECT_DOUBLE_EQ(schedule.PhaseAt(0.0), 0.25);
   EXPECT_DOUBLE_EQ(schedule.PhaseAt(1.0), 2.25);
   EXPECT_DOUBLE_EQ(schedule.PhaseAt(-1.0), -1.75);  // before the first segment: the first one
@@ -402,6 +472,314 @@ TEST(GaitSchedule, QueriesDoNotAllocate) {
     }
   }
   EXPECT_EQ(caravan::testing::AllocationCount(), before);
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
+// ------------------------------------------------------------------------------------------------
+// Phase at a gait change: continuous or restarted
+
+TEST(GaitPhasePolicy, ContinuousChangeKeepsThePhase) {
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int num_changes = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    const double shift = 6.0 * unit(rng) - 3.0;
+    GaitSchedule schedule(RandomGait(rng), shift);
+    double t = 0.0;
+    for (int change = 0; change < 8; ++change) {
+      t += 0.05 + 3.0 * unit(rng);
+      const double before = schedule.PhaseAt(t);  // the old segment's phase at t
+      const Gait gait = RandomGait(rng);
+      if (change % 2 == 0) {
+        schedule.ChangeGait(t, gait);  // the default
+      } else {
+        schedule.ChangeGait(t, gait, GaitPhase::kContinuous);
+      }
+      const double after = schedule.PhaseAt(t);
+      EXPECT_GE(after, 0.0);
+      EXPECT_LT(after, 1.0);
+      EXPECT_NEAR(after, before - std::floor(before), 1e-12) << "trial " << trial << " t " << t;
+      EXPECT_EQ(schedule.segments().back().start_phase, after);
+      for (const double dt : {0.01, 0.3, 2.0}) {
+        EXPECT_NEAR(schedule.PhaseAt(t + dt), after + dt / gait.period, 1e-12);
+      }
+      ++num_changes;
+    }
+  }
+  EXPECT_EQ(num_changes, 400);
+}
+
+TEST(GaitPhasePolicy, ContinuousChangesKeepTheRelativePhaseShiftOfTwoRobots) {
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const double shift_a = 4.0 * unit(rng) - 2.0;
+    const double shift_b = 4.0 * unit(rng) - 2.0;
+    const Gait first = RandomGait(rng);
+    GaitSchedule a(first, shift_a);
+    GaitSchedule b(first, shift_b);
+    double t = 0.0;
+    for (int change = 0; change < 6; ++change) {
+      t += 0.05 + 2.0 * unit(rng);
+      const Gait gait = RandomGait(rng);
+      a.ChangeGait(t, gait);
+      b.ChangeGait(t, gait);
+    }
+    for (int k = 0; k < 200; ++k) {
+      const double q = -1.0 + (t + 3.0) * unit(rng);
+      const double d = a.PhaseAt(q) - b.PhaseAt(q) - (shift_a - shift_b);
+      EXPECT_NEAR(d, std::round(d), 1e-9) << "trial " << trial << " t " << q;  // whole cycles
+    }
+  }
+}
+
+TEST(GaitPhasePolicy, RestartChangeStartsThePhaseAtThePhaseShift) {
+  std::mt19937 rng(43);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    const double shift = 6.0 * unit(rng) - 3.0;
+    GaitSchedule schedule(RandomGait(rng), shift);
+    double t = 0.0;
+    for (int change = 0; change < 8; ++change) {
+      t += 0.05 + 3.0 * unit(rng);
+      const Gait gait = RandomGait(rng);
+      schedule.ChangeGait(t, gait, GaitPhase::kRestart);
+      EXPECT_EQ(schedule.PhaseAt(t), shift) << "trial " << trial << " t " << t;
+      EXPECT_NEAR(schedule.PhaseAt(t + 0.7), shift + 0.7 / gait.period, 1e-12);
+    }
+  }
+}
+
+TEST(GaitPhasePolicy, ReplacingAChangeContinuesFromTheGaitBeforeIt) {
+  GaitSchedule schedule(Gait::Trot(0.5, 0.6), 0.3);
+  schedule.ChangeGait(2.1, Gait::Crawl(1.2, 0.8), GaitPhase::kRestart);  // phase 0.3 at 2.1
+  schedule.ChangeGait(2.1, Gait::Pace(0.4, 0.6));  // replaces it: continues the trot's 4.5
+  EXPECT_EQ(schedule.segments().size(), 2u);
+  EXPECT_EQ(schedule.GaitAt(2.1).name, "pace");
+  EXPECT_NEAR(schedule.PhaseAt(2.1), 0.5, 1e-12);
+  schedule.ChangeGait(2.1, Gait::Bound(), GaitPhase::kRestart);
+  EXPECT_EQ(schedule.PhaseAt(2.1), 0.3);
+  // The first segment has nothing before it: replacing it keeps the phase shift.
+  GaitSchedule first(Gait::Trot(0.5, 0.6), 1.3);
+  first.ChangeGait(0.0, Gait::Crawl(), GaitPhase::kContinuous);
+  EXPECT_EQ(first.PhaseAt(0.0), 1.3);
+  EXPECT_EQ(first.GaitAt(-1.0).name, "crawl");
+  // Nor does a dropped history change what a replacement continues from.
+  std::mt19937 rng(44);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 30; ++trial) {
+    GaitSchedule kept(RandomGait(rng), 4.0 * unit(rng) - 2.0);
+    const double t_change = 0.1 + 3.0 * unit(rng);
+    kept.ChangeGait(t_change, RandomGait(rng), RandomPolicy(rng));
+    GaitSchedule dropped = kept;
+    dropped.DropSegmentsBefore(t_change + unit(rng));
+    ASSERT_EQ(dropped.segments().size(), 1u);
+    const Gait gait = RandomGait(rng);
+    const GaitPhase policy = RandomPolicy(rng);
+    kept.ChangeGait(t_change, gait, policy);
+    dropped.ChangeGait(t_change, gait, policy);
+    EXPECT_EQ(dropped.PhaseAt(t_change), kept.PhaseAt(t_change)) << "trial " << trial;
+  }
+}
+
+TEST(GaitPhasePolicy, ContinuousChangeToTheSameGaitChangesNoContactOrEvent) {
+  // Re-issuing the gait in force, as an MPC may do at each of its steps: on its 30 Hz grid (which
+  // lands exactly on trot(0.5, 0.6)'s event times) and at random times.
+  std::mt19937 rng(45);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 16; ++trial) {
+    const Gait gait = trial < 4 ? Gait::Trot(0.5, 0.6) : RandomGait(rng);
+    const double shift = trial < 2 ? 0.0 : 4.0 * unit(rng) - 2.0;
+    const GaitSchedule reference(gait, shift);
+    GaitSchedule reissued(gait, shift);
+    const bool on_grid = trial % 2 == 0;
+    double t_last = 0.0;
+    for (int k = 1; k <= 240; ++k) {
+      t_last = on_grid ? k / 30.0 : t_last + 0.066 * unit(rng);
+      reissued.ChangeGait(t_last, gait);
+    }
+    const std::string label = gait.name + (on_grid ? " grid" : " random") + " trial " +
+                              std::to_string(trial);
+    for (int k = 0; k < 400; ++k) {
+      ExpectSameQueries(reissued, reference, -1.0 + (t_last + 2.0) * unit(rng), 1e-9, label);
+    }
+    for (int k = 0; k <= 240; k += 3) {
+      ExpectSameQueries(reissued, reference, k / 30.0, 1e-9, label);
+    }
+  }
+}
+
+TEST(GaitPhasePolicy, ReissuingAGaitEveryMpcStepNeverHoldsAStanceLongerThanItsStance) {
+  for (const Gait& gait : {Gait::Trot(0.5, 0.6), Gait::Crawl(0.8, 0.75), Gait::Pronk()}) {
+    GaitSchedule schedule(gait, 0.1);
+    for (int k = 1; k <= 300; ++k) schedule.ChangeGait(k / 30.0, gait);  // the default policy
+    const double stance = gait.duty_factor * gait.period;
+    const double swing = gait.period - stance;
+    for (int f = 0; f < kNumFeet; ++f) {
+      int num_stances = 0;
+      for (double touchdown = schedule.NextTouchdown(f, 0.5); touchdown < 9.0;
+           touchdown = schedule.NextTouchdown(f, touchdown)) {
+        const double liftoff = schedule.NextLiftoff(f, touchdown);
+        EXPECT_NEAR(liftoff - touchdown, stance, 1e-9) << gait.name << " foot " << f;
+        EXPECT_NEAR(schedule.NextTouchdown(f, liftoff) - liftoff, swing, 1e-9) << gait.name;
+        ++num_stances;
+      }
+      EXPECT_GE(num_stances, static_cast<int>(8.5 / gait.period) - 1) << gait.name << " foot " << f;
+    }
+  }
+}
+
+TEST(GaitPhasePolicy, GaitChangeNeverHoldsAStanceLongerThanTheOldPlusTheNewStance) {
+  // The pairs of the scenarios (DESIGN §3), at many switch times over one old period and several
+  // phase shifts: a stance that spans the change lasts at most the old gait's stance before it
+  // plus the new gait's stance after it, under either policy.
+  struct Pair {
+    Gait from;
+    Gait to;
+  };
+  const Pair pairs[] = {
+      {Gait::Trot(0.5, 0.6), Gait::Crawl(0.8, 0.75)}, {Gait::Trot(0.5, 0.6), Gait::Crawl(1.2, 0.8)},
+      {Gait::Crawl(0.8, 0.75), Gait::Trot(0.5, 0.6)}, {Gait::Crawl(1.2, 0.8), Gait::Trot(0.5, 0.6)},
+      {Gait::Trot(0.5, 0.6), Gait::Pronk(0.4, 0.5)},  {Gait::Stand(), Gait::Trot(0.5, 0.6)},
+  };
+  constexpr double kTol = 1e-9;
+  int num_spanning = 0;
+  for (const Pair& pair : pairs) {
+    const double old_stance = pair.from.duty_factor * pair.from.period;
+    const double new_stance = pair.to.duty_factor * pair.to.period;
+    for (const GaitPhase policy : {GaitPhase::kContinuous, GaitPhase::kRestart}) {
+      for (const double shift : {0.0, 0.37, -1.61}) {
+        for (int k = 0; k < 97; ++k) {
+          // Exactly on the 1/40-period grid for k < 40 (on events), in between otherwise.
+          const double t_change = 5.0 + (k < 40 ? k / 40.0 : (k - 40 + 0.5) / 57.0) * pair.from.period;
+          GaitSchedule schedule(pair.from, shift);
+          schedule.ChangeGait(t_change, pair.to, policy);
+          const std::string what = pair.from.name + " -> " + pair.to.name + " at " +
+                                   std::to_string(t_change) + " shift " + std::to_string(shift) +
+                                   (policy == GaitPhase::kRestart ? " restart" : " continuous");
+          for (int f = 0; f < kNumFeet; ++f) {
+            const double liftoff = schedule.NextLiftoff(f, t_change);
+            if (!(liftoff < schedule.NextTouchdown(f, t_change))) continue;
+            // In stance from t_change on: at most the new stance after it, the old one before it.
+            EXPECT_LE(liftoff - t_change, new_stance + kTol) << what << " foot " << f;
+            if (pair.from.duty_factor < 1.0) {
+              EXPECT_LE(t_change - schedule.LastTouchdown(f, t_change), old_stance + kTol) << what;
+            }
+            ++num_spanning;
+          }
+          if (pair.from.duty_factor < 1.0) {
+            EXPECT_LE(LongestStanceSpanning(schedule, t_change), old_stance + new_stance + kTol) << what;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(num_spanning, 2000);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Bounded run-time use: Reserve, DropSegmentsBefore
+
+TEST(GaitSchedule, DropSegmentsBeforeLeavesEveryQueryAtOrAfterTheTimeUnchanged) {
+  std::mt19937 rng(51);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int num_dropped = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    GaitSchedule full(RandomGait(rng), 4.0 * unit(rng) - 2.0);
+    std::vector<double> starts;
+    double t = 0.0;
+    for (int change = 0; change < 8; ++change) {
+      t += (change % 3 == 0 ? 0.02 : 0.1) + 1.2 * unit(rng);  // some shorter than a stance
+      starts.push_back(t);
+      full.ChangeGait(t, trial % 5 == 0 && change % 2 == 0 ? Gait::Stand() : RandomGait(rng),
+                      RandomPolicy(rng));
+    }
+    const double t_end = t + 2.0;
+    GaitSchedule dropped = full;
+    // Twice, so that dropping composes; at a random time, then at a segment's start exactly.
+    double t_drop = 0.0;
+    for (const double when : {t * unit(rng), starts[4 + static_cast<std::size_t>(rng() % 4)]}) {
+      t_drop = std::max(t_drop, when);
+      const std::size_t before = dropped.segments().size();
+      dropped.DropSegmentsBefore(t_drop);
+      EXPECT_LE(dropped.segments().size(), before);
+      ASSERT_FALSE(dropped.segments().empty());
+      EXPECT_LE(dropped.segments().front().start_time, std::max(t_drop, 0.0));
+      EXPECT_EQ(&dropped.GaitAt(t_drop), &dropped.segments().front().gait);  // in force at t_drop
+      num_dropped += static_cast<int>(before - dropped.segments().size());
+      const std::string label = "trial " + std::to_string(trial) + " drop " + std::to_string(t_drop);
+      ExpectSameQueries(dropped, full, t_drop, 0.0, label);
+      for (int k = 0; k < 300; ++k) {
+        ExpectSameQueries(dropped, full, t_drop + (t_end - t_drop) * unit(rng), 0.0, label);
+      }
+      for (const double start : starts) {  // at and just after every later change
+        if (start < t_drop) continue;
+        ExpectSameQueries(dropped, full, start, 0.0, label);
+        ExpectSameQueries(dropped, full, std::nextafter(start, kInf), 0.0, label);
+      }
+      std::vector<ContactFlags> a;
+      std::vector<ContactFlags> b;
+      dropped.Sample(t_drop, 0.0137, 500, a);
+      full.Sample(t_drop, 0.0137, 500, b);
+      EXPECT_EQ(a, b) << label;
+      // Event times found by walking back from the end, through the dropped part, too.
+      for (int f = 0; f < kNumFeet; ++f) {
+        for (double tau = full.LastLiftoff(f, t_end); tau >= t_drop;
+             tau = full.LastLiftoff(f, std::nextafter(tau, -kInf))) {
+          ExpectSameQueries(dropped, full, tau, 0.0, label);
+        }
+      }
+    }
+    // Later changes apply to both alike.
+    const Gait gait = RandomGait(rng);
+    const GaitPhase policy = RandomPolicy(rng);
+    full.ChangeGait(t + 0.5, gait, policy);
+    dropped.ChangeGait(t + 0.5, gait, policy);
+    for (int k = 0; k < 100; ++k) {
+      ExpectSameQueries(dropped, full, t_drop + (t_end - t_drop) * unit(rng), 0.0, "after change");
+    }
+  }
+  EXPECT_GT(num_dropped, 150);
+  // Nothing to drop before the first start; NaN is rejected and changes nothing.
+  GaitSchedule schedule(Gait::Trot());
+  schedule.ChangeGait(1.0, Gait::Crawl());
+  schedule.DropSegmentsBefore(0.5);
+  schedule.DropSegmentsBefore(-kInf);
+  EXPECT_EQ(schedule.segments().size(), 2u);
+  EXPECT_NE(ThrownMessage([&] { schedule.DropSegmentsBefore(std::numeric_limits<double>::quiet_NaN()); })
+                .find("NaN"),
+            std::string::npos);
+  EXPECT_EQ(schedule.segments().size(), 2u);
+  schedule.DropSegmentsBefore(kInf);  // the last segment is in force at +inf
+  ASSERT_EQ(schedule.segments().size(), 1u);
+  EXPECT_EQ(schedule.segments().front().gait.name, "crawl");
+}
+
+TEST(GaitSchedule, ChangeGaitAndDropSegmentsBeforeDoNotAllocateAfterReserve) {
+  GaitSchedule schedule(Gait::Trot(), 0.2);
+  constexpr std::size_t kCapacity = 4;
+  schedule.Reserve(kCapacity);
+  const Gait gaits[] = {Gait::Crawl(0.8, 0.75), Gait::Trot(0.5, 0.6), Gait::Stand(), Gait::Pronk()};
+  const long before_probe = caravan::testing::AllocationCount();
+  static std::vector<int> probe;  // escapes, so the compiler cannot elide the allocation
+  probe.assign(100, 1);
+  ASSERT_GT(caravan::testing::AllocationCount(), before_probe);  // the counter works
+
+  const long before = caravan::testing::AllocationCount();
+  double t = 0.0;
+  double sum = 0.0;
+  std::size_t most_segments = 0;
+  for (int step = 0; step < 1000; ++step) {
+    t += 0.05 + 0.01 * (step % 7);
+    schedule.ChangeGait(t, gaits[step % 4], step % 3 == 0 ? GaitPhase::kRestart : GaitPhase::kContinuous);
+    if (step % 5 == 0) schedule.ChangeGait(t, gaits[(step + 1) % 4]);  // a replacement
+    most_segments = std::max(most_segments, schedule.segments().size());
+    schedule.DropSegmentsBefore(t - 0.1);  // keeps the segments in force over the last 0.1 s
+    sum += std::atan(schedule.LastTouchdown(step % 4, t)) + schedule.PhaseAt(t);
+  }
+  EXPECT_EQ(caravan::testing::AllocationCount(), before);
+  EXPECT_LE(most_segments, kCapacity);
+  EXPECT_EQ(schedule.segments().capacity(), kCapacity);
   EXPECT_TRUE(std::isfinite(sum));
 }
 
@@ -527,7 +905,7 @@ TEST(GaitEvents, EventsMatchBruteForceAcrossGaitChangesAtArbitraryTimes) {
     double t = 0.0;
     for (int change = 0; change < 5; ++change) {
       t += 0.2 + 1.5 * unit(rng);
-      schedule.ChangeGait(t, random_gait());
+      schedule.ChangeGait(t, random_gait(), rng() % 2 ? GaitPhase::kContinuous : GaitPhase::kRestart);
     }
     int n = 0;
     ASSERT_NO_FATAL_FAILURE(ExpectEventsMatchBruteForce(schedule, -1.0, t + 1.5, 2e-4,
@@ -547,7 +925,8 @@ TEST(GaitEvents, EventQueriesAgreeAtTheEventTimesThemselves) {
     for (double& o : gait.phase_offset) o = unit(rng);
     GaitSchedule schedule(gait, 10.0 * unit(rng) - 5.0);
     const double t_change = 500.0 * unit(rng);
-    schedule.ChangeGait(t_change, Gait::Crawl(0.5 + unit(rng), 0.8));
+    schedule.ChangeGait(t_change, Gait::Crawl(0.5 + unit(rng), 0.8),
+                        trial % 2 ? GaitPhase::kContinuous : GaitPhase::kRestart);
     for (const double t_start : {-300.0 * unit(rng), t_change - 3.0, t_change + 700.0 * unit(rng)}) {
       for (int foot = 0; foot < kNumFeet; ++foot) {
         double tau = t_start;
@@ -614,7 +993,8 @@ TEST(GaitEvents, EventCoincidingWithAGaitChangeIsReportedAtTheChange) {
   Gait all_swing_first = Gait::Pronk(0.5, 0.5);
   all_swing_first.phase_offset = {0.5, 0.5, 0.5, 0.5};  // every foot in swing at phase 0
   GaitSchedule to_swing(Gait::Trot(0.5, 0.75));
-  to_swing.ChangeGait(1.375, all_swing_first);  // LF would lift off at 1.375 (phase 2.75) anyway
+  // LF would lift off at 1.375 (phase 2.75) anyway.
+  to_swing.ChangeGait(1.375, all_swing_first, GaitPhase::kRestart);
   ASSERT_TRUE(to_swing.ContactsAt(std::nextafter(1.375, 0.0))[kLF]);
   ASSERT_FALSE(to_swing.ContactsAt(1.375)[kLF]);
   EXPECT_EQ(to_swing.NextLiftoff(kLF, 1.2), 1.375);
@@ -635,7 +1015,8 @@ TEST(GaitEvents, EventCoincidingWithAGaitChangeIsReportedAtTheChange) {
 
 TEST(GaitEvents, FeetInSwingLiftOffAtChangeFromStandToTrot) {
   GaitSchedule schedule(Gait::Stand(), 0.7);
-  schedule.ChangeGait(2.0, Gait::Trot(0.5, 0.6));  // phase 0.7 at the change: LF, RH in swing
+  // Phase 0.7 (the phase shift) at the change: LF, RH in swing.
+  schedule.ChangeGait(2.0, Gait::Trot(0.5, 0.6), GaitPhase::kRestart);
   for (const int f : {kLF, kRH}) {
     EXPECT_EQ(schedule.NextLiftoff(f, 1.0), 2.0);
     EXPECT_EQ(schedule.LastLiftoff(f, 2.0), 2.0);

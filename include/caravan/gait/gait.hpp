@@ -42,14 +42,31 @@ struct Gait {
   static std::vector<std::string> BuiltinNames();
 };
 
-/// A gait and the time it starts. The phase restarts at 0 at `start_time`.
+/// How a gait change sets the phase of the new gait (GaitSchedule::ChangeGait).
+///
+/// kContinuous: the phase carries on through the change, modulo whole cycles: the new segment's
+/// phase at the change time is frac(p) in [0, 1), where p is the phase at that time of the segment
+/// in force just before it (the left limit of GaitSchedule::PhaseAt; it already includes the
+/// schedule's phase_shift, so robots that change gait together keep their relative shift modulo
+/// 1). Changing to the same gait then changes no contact and no event (up to rounding of the event
+/// times, ~1e-15 s), so re-issuing a gait every MPC step is harmless. Only the phase number carries
+/// over, not each leg's place in its cycle: under a different gait a leg may touch down or lift off
+/// at the change.
+/// kRestart: the new segment starts at phase phase_shift (in cycles) at the change time, whatever
+/// the phase before it; re-issuing a gait restarts its cycle (every step: the contacts freeze).
+enum class GaitPhase { kContinuous, kRestart };
+
+/// A gait, the time it starts and its phase then: its phase at time t is
+/// start_phase + (t - start_time) / gait.period [cycles].
 struct GaitSegment {
-  double start_time = 0.0;  ///< [s]
+  double start_time = 0.0;   ///< [s]
+  double start_phase = 0.0;  ///< phase at start_time [cycles], including the schedule's phase_shift
   Gait gait;
 };
 
 /// The gaits of one robot over a run: segments sorted by start time, the first starting at or before
-/// every queried time. `phase_shift` (in cycles) desynchronises robots that share a gait.
+/// every queried time. `phase_shift` (in cycles) desynchronises robots that share a gait: it is the
+/// phase at time 0 of the first segment, and the phase at which a kRestart change starts.
 ///
 /// The segment in force at time t is the last one with start_time <= t (the first one before the
 /// first start: it extends to -inf). Contact flags are right-continuous in time: at a change time,
@@ -57,19 +74,35 @@ struct GaitSegment {
 /// change is itself a liftoff (touchdown) of every foot whose flag it switches, e.g. a foot in
 /// swing when trot changes to stand touches down at the change time. Every query below is analytic
 /// in the phase, O(log #segments) plus the segments it crosses, and allocates nothing.
+///
+/// Run-time use (the MPC changing gait during a long run): after Reserve(n), ChangeGait and
+/// DropSegmentsBefore allocate nothing while at most n segments are kept (and the gait's name fits
+/// std::string's small buffer, as every builtin name does, or the gait is moved in).
 class GaitSchedule {
  public:
   GaitSchedule() : GaitSchedule(Gait::Stand()) {}
-  /// The schedule starts with `gait` at time 0. Throws std::invalid_argument naming the problem
-  /// if `gait` is invalid or `phase_shift` is not finite.
+  /// The schedule starts with `gait` at time 0, phase `phase_shift`. Throws std::invalid_argument
+  /// naming the problem if `gait` is invalid or `phase_shift` is not finite.
   explicit GaitSchedule(Gait gait, double phase_shift = 0.0);
   /// Switches to `gait` at `time` (at or after every earlier change; a change at the same time as
-  /// the last one replaces it). Throws std::invalid_argument naming the problem if `time` is earlier
-  /// than the last change or not finite, or if `gait` is invalid.
-  void ChangeGait(double time, Gait gait);
+  /// the last one replaces it), with the new phase set by `phase` (see GaitPhase; a replacement
+  /// continues from the segment before the replaced one, and the first segment, which has none
+  /// before it, keeps phase_shift). Throws std::invalid_argument naming the problem if `time` is
+  /// earlier than the last change or not finite, or if `gait` is invalid; the schedule is then
+  /// unchanged.
+  void ChangeGait(double time, Gait gait, GaitPhase phase = GaitPhase::kContinuous);
+  /// Makes room for `segments` segments, so that ChangeGait does not allocate below that count.
+  void Reserve(std::size_t segments);
+  /// Removes every segment that ends at or before `time` [s] (keeping the one in force at `time`),
+  /// so that a long run with many changes keeps a bounded number of segments. Every query at or
+  /// after `time` (and Last* queries reaching back before it) answers exactly as before: the flags
+  /// just before the first kept segment and each foot's last liftoff and touchdown before it are
+  /// remembered. Queries before `time` see the first kept segment extended back to -inf. Allocates
+  /// nothing. Throws std::invalid_argument if `time` is NaN.
+  void DropSegmentsBefore(double time);
 
   const Gait& GaitAt(double time) const;
-  /// (time - start_time) / period + phase_shift of the segment in force at `time` [cycles].
+  /// start_phase + (time - start_time) / period of the segment in force at `time` [cycles].
   double PhaseAt(double time) const;
   ContactFlags ContactsAt(double time) const;
   /// s_{k,f} for k = 0..num_samples-1 at times t0 + k * dt, written to out[0..num_samples-1]. `out`
@@ -91,13 +124,29 @@ class GaitSchedule {
 
  private:
   enum class Event { kLiftoff, kTouchdown };
+  /// What DropSegmentsBefore remembers of the dropped segments, as seen from the first kept one.
+  struct DroppedHistory {
+    ContactFlags stance_before{};               ///< left limit of the flags at the first start
+    std::array<double, kNumFeet> last_liftoff{};    ///< [s] last one strictly before the first start
+    std::array<double, kNumFeet> last_touchdown{};  ///< [s] same, touchdowns
+    double phase_before = 0.0;  ///< [cycles] left limit of the phase at the first start
+  };
+
   /// Index of the segment in force at `time`.
   std::size_t SegmentIndex(double time) const;
+  /// Left limit of `foot`'s stance flag at the start of segment s >= 1, or of segment 0 when
+  /// segments were dropped.
+  bool StanceJustBeforeStart(std::size_t s, int foot) const;
   double NextEvent(Event event, int foot, double time) const;
   double LastEvent(Event event, int foot, double time) const;
+  /// The last event at or before (`inclusive`) or strictly before `time`, searching from segment s
+  /// (the one in force at `time`, or the one ending at `time` when not inclusive) backwards.
+  double LastEventFrom(Event event, int foot, std::size_t s, double time, bool inclusive) const;
 
   std::vector<GaitSegment> segments_;
   double phase_shift_ = 0.0;
+  /// Set once segments were dropped: segments_[0] then begins at its start_time for Last* queries.
+  std::optional<DroppedHistory> dropped_;
 };
 
 }  // namespace caravan
