@@ -72,8 +72,10 @@ struct GaitSegment {
 /// first start: it extends to -inf). Contact flags are right-continuous in time: at a change time,
 /// and at every liftoff and touchdown, the flags are those of the interval that begins there. A gait
 /// change is itself a liftoff (touchdown) of every foot whose flag it switches, e.g. a foot in
-/// swing when trot changes to stand touches down at the change time. Every query below is analytic
-/// in the phase, O(log #segments) plus the segments it crosses, and allocates nothing.
+/// swing when trot changes to stand touches down at the change time. The event queries (and the
+/// flags at a change that decide whether it is an event) follow from the event times; ContactsAt,
+/// from the phase, can disagree with them only within rounding of an event time. Every query below
+/// is analytic in the phase, O(log #segments) plus the segments it crosses, and allocates nothing.
 ///
 /// Run-time use (the MPC changing gait during a long run): after Reserve(n), ChangeGait and
 /// DropSegmentsBefore allocate nothing while at most n segments are kept (and the gait's name fits
