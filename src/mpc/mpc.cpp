@@ -63,6 +63,7 @@ Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits,
   }
   MpcProblem& p = *problem_;
   p.gaits = std::move(gaits);
+  for (GaitSchedule& g : p.gaits) g.Reserve(g.segments().size() + 4);  // run-time changes reuse this
   p.commands = std::move(commands);
   p.settings = settings;
   p.ocp.Setup(team, terrain, settings.ocp);
@@ -92,8 +93,8 @@ void Mpc::ChangeGait(int robot, const Gait& gait, double time) {
   }
   GaitSchedule& schedule = p.gaits[Z(robot - 1)];
   // Keep the schedule bounded: segments that ended before the previous step's first sample are
-  // never queried again.
-  // GAIT-MERGE: if (p.initialized) schedule.DropSegmentsBefore(p.t_prev - 2.0 * p.settings.ocp.dt);
+  // never queried again (later queries, Last* included, are unchanged by the drop).
+  if (p.initialized) schedule.DropSegmentsBefore(p.t_prev - 2.0 * p.settings.ocp.dt);
   schedule.ChangeGait(time, gait);
 }
 

@@ -71,6 +71,7 @@ Plant::Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> ga
     throw std::invalid_argument("plant: one gait schedule per robot is needed (got " +
                                 std::to_string(gaits_.size()) + " for " + std::to_string(R) + " robots)");
   }
+  for (GaitSchedule& g : gaits_) g.Reserve(g.segments().size() + 4);  // run-time changes reuse this
   h_ = 1.0 / settings_.rate;
   for (size_t d = 0; d < disturbances_.size(); ++d) {
     const Disturbance& dist = disturbances_[d];
@@ -198,7 +199,7 @@ void Plant::ChangeGait(int robot, const Gait& gait, double time) {
                                 std::to_string(team_.num_robots()));
   }
   GaitSchedule& schedule = gaits_[Z(robot - 1)];
-  // GAIT-MERGE: schedule.DropSegmentsBefore(time_ - 1.0);
+  schedule.DropSegmentsBefore(this->time());  // bounded; queries from now on, Last* included, are unchanged
   schedule.ChangeGait(time, gait);
 }
 

@@ -25,11 +25,12 @@ struct Team {
   std::vector<GaitSchedule> Gaits(const Gait& gait) const { return {GaitSchedule(gait), GaitSchedule(gait, 0.5)}; }
 };
 
-// A perfect plant: the plan's first input for one interval.
+// A perfect plant: the plan's first input for one interval (allocation-free: the scratch is reused).
 void Advance(const TeamDescription& team, const MpcPlan& plan, TeamState& x, Feet& feet) {
-  TeamState next(x.size());
+  static thread_local TeamState next;
+  next.resize(x.size());
   DiscreteStep(team, plan.dt, x, plan.u[0], plan.contacts[0], next);
-  x = next;
+  std::swap(x, next);
   for (size_t i = 0; i < feet.size(); ++i) {
     for (size_t f = 0; f < kNumFeet; ++f) feet[i][f] = plan.feet_W[1][i][f];
   }
