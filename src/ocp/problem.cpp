@@ -38,6 +38,17 @@ class GaussNewtonSink final : public ResidualSink {
   void LeastSquares(const Residual& r) override {
     cost += r.weight.dot(r.h.cwiseAbs2());
     const Residual::RowVector wh = 2.0 * r.weight.cwiseProduct(r.h);
+    if (r.vars == 1 && r.var[0].identity) {  // h = var - c: gradient 2 W h, Hessian 2 W on the diagonal
+      const VarBlock& v = r.var[0];
+      if (v.input && terminal_) return;
+      Eigen::VectorXd& g = v.input ? qp_.r[k_] : qp_.q[k_];
+      Eigen::MatrixXd& H = v.input ? qp_.R[k_] : qp_.Q[k_];
+      for (int i = 0; i < v.size; ++i) {
+        g[v.offset + i] += wh[i];
+        H(v.offset + i, v.offset + i) += 2.0 * r.weight[i];
+      }
+      return;
+    }
     for (int a = 0; a < r.vars; ++a) {
       const Vec3 g = r.J[Z(a)].transpose() * wh;
       AddGradient(r.var[Z(a)], g);

@@ -34,6 +34,7 @@ struct VarBlock {
   bool input = false;
   int offset = 0;  ///< into x_k's tangent vector (nx) or u_k (nu)
   int size = 3;    ///< 1..3
+  bool identity = false;  ///< dh / d var = I (rows == size): the accumulator adds diagonals directly
 };
 
 /// Up to kMaxRows residuals and their Jacobian with respect to up to kMaxVars variable groups.
@@ -60,11 +61,16 @@ struct Residual {
   }
   /// Adds a variable group and returns its Jacobian block (rows x size, zeroed) to fill in.
   Eigen::Block<Jacobian> AddVar(bool input, int offset, int size) {
-    var[static_cast<size_t>(vars)] = VarBlock{input, offset, size};
+    var[static_cast<size_t>(vars)] = VarBlock{input, offset, size, false};
     Jacobian& j = J[static_cast<size_t>(vars)];
     ++vars;
     j.setZero();
     return j.block(0, 0, rows, size);
+  }
+  /// Adds a variable group on which h depends with the identity (h = var - constant; rows == size).
+  void AddIdentityVar(bool input, int offset) {
+    AddVar(input, offset, rows).setIdentity();
+    var[static_cast<size_t>(vars - 1)].identity = true;
   }
 };
 

@@ -20,7 +20,7 @@ class BodyTracking final : public NamedTerm {
       r.Reset(3);
       r.h.head<3>() = xb.p - rb.p;
       r.weight.head<3>() = scale * w.W_p;
-      r.AddVar(false, o + kTangentP, 3).setIdentity();
+      r.AddIdentityVar(false, o + kTangentP);
       sink.LeastSquares(r);
       // (12b) sign-invariant orientation distance: min(|q - q*|^2, |q + q*|^2).
       const Vec4 qc = QuatToWxyz(xb.q), qr = QuatToWxyz(rb.q);
@@ -33,13 +33,13 @@ class BodyTracking final : public NamedTerm {
       r.Reset(3);
       r.h.head<3>() = xb.v - rb.v;
       r.weight.head<3>() = scale * w.W_pdot;
-      r.AddVar(false, o + kTangentV, 3).setIdentity();
+      r.AddIdentityVar(false, o + kTangentV);
       sink.LeastSquares(r);
       // (12d) angular velocity.
       r.Reset(3);
       r.h.head<3>() = xb.w - rb.w;
       r.weight.head<3>() = scale * w.W_omega;
-      r.AddVar(false, o + kTangentOmega, 3).setIdentity();
+      r.AddIdentityVar(false, o + kTangentOmega);
       sink.LeastSquares(r);
     }
   }

@@ -19,7 +19,7 @@ class FootForceRegularization final : public NamedTerm {
         r.Reset(3);
         r.h.head<3>() = u.f_W[static_cast<size_t>(f)];
         r.weight.head<3>() = v.InStance(i, f) ? w.W_f : Vec3::Ones();
-        r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3).setIdentity();
+        r.AddIdentityVar(true, RobotInputOffset(i) + kOcpForce + 3 * f);
         sink.LeastSquares(r);
       }
     }

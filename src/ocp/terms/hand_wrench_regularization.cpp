@@ -16,12 +16,12 @@ class HandWrenchRegularization final : public NamedTerm {
       r.Reset(3);
       r.h.head<3>() = u.f_h;
       r.weight.head<3>() = w.W_f;
-      r.AddVar(true, RobotInputOffset(i) + kOcpHandForce, 3).setIdentity();
+      r.AddIdentityVar(true, RobotInputOffset(i) + kOcpHandForce);
       sink.LeastSquares(r);
       r.Reset(3);
       r.h.head<3>() = u.tau_h;
       r.weight.head<3>() = w.W_tau;
-      r.AddVar(true, RobotInputOffset(i) + kOcpHandTorque, 3).setIdentity();
+      r.AddIdentityVar(true, RobotInputOffset(i) + kOcpHandTorque);
       sink.LeastSquares(r);
     }
   }

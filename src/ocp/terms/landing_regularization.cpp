@@ -23,7 +23,7 @@ class LandingRegularization final : public NamedTerm {
         r.h.head<2>() = u.land_W[static_cast<size_t>(f)] -
                         v.next_ref->foothold[static_cast<size_t>(i - 1)][static_cast<size_t>(f)].head<2>();
         r.weight.head<2>() = w_land;
-        r.AddVar(true, RobotInputOffset(i) + kOcpLanding + 2 * f, 2).setIdentity();
+        r.AddIdentityVar(true, RobotInputOffset(i) + kOcpLanding + 2 * f);
         sink.LeastSquares(r);
       }
     }
