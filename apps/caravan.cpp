@@ -2,6 +2,7 @@
 //
 //   caravan run [SCENARIO.yaml | config.json] [--out DIR]   closed-loop run into a run folder
 //   caravan replay RUN_DIR                                   (re)writes the run's HTML replay
+//   caravan schema                                           prints the scenario reference (docs/scenario.md)
 //
 // Exit codes: 0 completed, 1 failed run (or replay error), 2 bad input, 130 interrupted (SIGINT).
 #include <unistd.h>
@@ -119,6 +120,7 @@ int Run(const std::string& scenario_path, const std::string& out_dir, long expor
     std::cerr << "caravan: " << e.what() << "\n";
     return kExitBadInput;
   }
+  for (const std::string& warning : scenario.warnings) std::cerr << "caravan: " << warning << "\n";
   std::unique_ptr<caravan::ClosedLoop> loop;
   try {
     loop = std::make_unique<caravan::ClosedLoop>(scenario.config);
@@ -207,6 +209,8 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   CLI::App* replay = app.add_subcommand("replay", "Write replay.html for a run folder");
   replay->add_option("run_dir", run_dir, "The run folder")->required();
+  CLI::App* schema =
+      app.add_subcommand("schema", "Print the scenario file reference (docs/scenario.md) in Markdown");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -219,5 +223,9 @@ int main(int argc, char** argv) {
   }
   if (run->parsed()) return Run(scenario_path, out_dir, export_qp_step);
   if (replay->parsed()) return Replay(run_dir);
+  if (schema->parsed()) {
+    std::fputs(caravan::ScenarioSchemaMarkdown().c_str(), stdout);
+    return kExitCompleted;
+  }
   return kExitBadInput;
 }

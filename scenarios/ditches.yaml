@@ -10,8 +10,14 @@ mpc:
   horizon: 15
   dt: 0.0333333333333333
   # A stiffer penalty with a 2 cm blend: the optimum stays clear of the ditch edges (with Table I's
-  # K = 42, eps = 1e-4 the footholds land a few millimetres inside).
-  penalty: {K: 1000.0, eps: 0.02}
+  # K = 42, eps = 1e-4 the footholds land a few millimetres inside); the same for every family.
+  penalty:
+    leg_reach: {K: 1000.0, eps: 0.02}
+    arm_reach: {K: 1000.0, eps: 0.02}
+    unilateral: {K: 1000.0, eps: 0.02}
+    friction: {K: 1000.0, eps: 0.02}
+    ditch: {K: 1000.0, eps: 0.02}
+    region: {K: 1000.0, eps: 0.02}
 payload: {mass: 16.0, inertia: [1.6, 24.0, 1.6], size: [4.2, 0.15, 0.15], initial_position: [0.0, 0.0]}
 ditches: {random: {count: 12, max_width: 0.32, min_width: 0.16, x_range: [1.6, 10.1], min_gap: 0.35, seed: 7}}
 robots:

@@ -14,8 +14,15 @@ mpc:
   rate: 30
   horizon: 15
   dt: 0.0333333333333333
-  # A 2 cm blend keeps the optimum off the reach limits (the plant allows 1 cm beyond them).
-  penalty: {K: 1000.0, eps: 0.02}
+  # A stiff penalty with a 2 cm blend keeps the optimum off the reach limits (the plant allows 1 cm
+  # beyond them); the same numbers for every family (eps in newtons for the force families).
+  penalty:
+    leg_reach: {K: 1000.0, eps: 0.02}
+    arm_reach: {K: 1000.0, eps: 0.02}
+    unilateral: {K: 1000.0, eps: 0.02}
+    friction: {K: 1000.0, eps: 0.02}
+    ditch: {K: 1000.0, eps: 0.02}
+    region: {K: 1000.0, eps: 0.02}
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}

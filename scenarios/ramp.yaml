@@ -9,7 +9,13 @@ mpc:
   rate: 30
   horizon: 15
   dt: 0.0333333333333333
-  penalty: {K: 1000.0, eps: 0.02}
+  penalty:
+    leg_reach: {K: 1000.0, eps: 0.02}
+    arm_reach: {K: 1000.0, eps: 0.02}
+    unilateral: {K: 1000.0, eps: 0.02}
+    friction: {K: 1000.0, eps: 0.02}
+    ditch: {K: 1000.0, eps: 0.02}
+    region: {K: 1000.0, eps: 0.02}
   # Weaker foothold regularization: on the slope the best footholds are well off the vertical
   # projection of the hips.
   weights: {W_r: [1.0, 1.0, 1.0]}

@@ -8,25 +8,37 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <initializer_list>
+#include <functional>
+#include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <random>
 #include <set>
 #include <sstream>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 
 #include "caravan/model/presets.hpp"
 #include "caravan/ocp/references.hpp"
 
+// The schema is one table, the Fill* functions below: each key is described once, by its name, its codec
+// (type and range, how a value is read and written), the member it binds to, its unit and a one-line doc.
+// The reader (Table::Read), the config.json writer (Table::Write) and docs/scenario.md (Table::Document)
+// all derive from it. A key's default is its value in the default-constructed target unless it documents
+// another.
+
 namespace caravan {
 
 namespace {
 
-inline size_t Z(int i) { return static_cast<size_t>(i); }
+using Json = nlohmann::ordered_json;
+inline size_t Z(long i) { return static_cast<size_t>(i); }
 constexpr double kPi = 3.14159265358979323846;
 
-std::string Where(const std::string& file, int line, int column, const std::string& key, const std::string& problem) {
+std::string Where(const std::string& file, int line, int column, const std::string& key,
+                  const std::string& problem) {
   std::string s = file;
   if (line > 0) s += ":" + std::to_string(line) + ":" + std::to_string(column);
   s += ": ";
@@ -34,7 +46,9 @@ std::string Where(const std::string& file, int line, int column, const std::stri
   return s + problem;
 }
 
-std::string Join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
 std::string Index(const std::string& path, size_t i) { return path + "[" + std::to_string(i) + "]"; }
 
 size_t EditDistance(std::string_view a, std::string_view b) {
@@ -52,794 +66,1068 @@ size_t EditDistance(std::string_view a, std::string_view b) {
   return row[b.size()];
 }
 
-std::string JoinNames(const std::vector<std::string>& names) {
+std::string JoinNames(const std::vector<std::string>& names, const char* separator = ", ") {
   std::string s;
-  for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  for (size_t i = 0; i < names.size(); ++i) s += (i ? separator : "") + names[i];
   return s;
 }
 
 std::string Quote(const std::string& s) { return "'" + s + "'"; }
 
-// Reads values out of the YAML tree; every failure names the file, the node's position and the key.
-class Reader {
- public:
-  explicit Reader(std::string file) : file_(std::move(file)) {}
+std::string Describe(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return "nothing";
+  if (node.IsScalar()) return Quote(node.Scalar());
+  if (node.IsSequence()) return "a list of " + std::to_string(node.size());
+  if (node.IsMap()) return "a map";
+  return "something else";
+}
 
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& key, const std::string& problem) const {
-    int line = 0, column = 0;
-    if (node.IsDefined()) {
-      const YAML::Mark m = node.Mark();
-      if (m.line >= 0) {
-        line = m.line + 1;
-        column = m.column + 1;
-      }
-    }
-    throw ScenarioError(file_, line, column, key, problem);
-  }
-
-  void ExpectMap(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsMap()) Fail(node, key, "expected a map of keys, got " + Describe(node));
-  }
-  void ExpectSequence(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsSequence()) Fail(node, key, "expected a list, got " + Describe(node));
-  }
-
-  /// Every key of `map` must be in `allowed`, and appear once.
-  void CheckKeys(const YAML::Node& map, const std::string& path, std::initializer_list<const char*> allowed) const {
-    ExpectMap(map, path.empty() ? "(top level)" : path);
-    std::set<std::string> seen;
-    for (auto it = map.begin(); it != map.end(); ++it) {
-      const YAML::Node k = it->first;
-      if (!k.IsScalar()) Fail(k, path, "keys must be plain names");
-      const std::string name = k.Scalar();
-      bool known = false;
-      for (const char* a : allowed) known = known || name == a;
-      if (!known) {
-        std::string best;
-        size_t best_d = 3;
-        std::vector<std::string> names;
-        for (const char* a : allowed) {
-          names.emplace_back(a);
-          const size_t d = EditDistance(name, a);
-          if (d < best_d) {
-            best_d = d;
-            best = a;
-          }
-        }
-        std::string msg = "unknown key";
-        if (!best.empty()) msg += "; did you mean " + Quote(best) + "?";
-        msg += " (allowed here: " + JoinNames(names) + ")";
-        Fail(k, Join(path, name), msg);
-      }
-      if (!seen.insert(name).second) Fail(k, Join(path, name), "appears twice");
-    }
-  }
-
-  double Number(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) Fail(node, key, "expected a number, got " + Describe(node));
-    if (node.Tag() == "!") Fail(node, key, "expected a number, got the quoted string " + Quote(node.Scalar()));
-    std::string_view s = node.Scalar();
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-    double v = 0.0;
-    const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc() || ptr != s.data() + s.size() || s.empty()) {
-      Fail(node, key, "expected a number, got " + Quote(node.Scalar()));
-    }
-    if (!std::isfinite(v)) Fail(node, key, "must be finite, got " + Quote(node.Scalar()));
-    return v;
-  }
-  double Positive(const YAML::Node& node, const std::string& key) const {
-    const double v = Number(node, key);
-    if (!(v > 0.0)) Fail(node, key, "must be positive, got " + node.Scalar());
-    return v;
-  }
-  double NonNegative(const YAML::Node& node, const std::string& key) const {
-    const double v = Number(node, key);
-    if (!(v >= 0.0)) Fail(node, key, "must not be negative, got " + node.Scalar());
-    return v;
-  }
-  long Integer(const YAML::Node& node, const std::string& key, long min_value) const {
-    if (!node.IsScalar() || node.Tag() == "!") Fail(node, key, "expected a whole number, got " + Describe(node));
-    std::string_view s = node.Scalar();
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-    long v = 0;
-    const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (ec != std::errc() || ptr != s.data() + s.size() || s.empty()) {
-      Fail(node, key, "expected a whole number, got " + Quote(node.Scalar()));
-    }
-    if (v < min_value) Fail(node, key, "must be at least " + std::to_string(min_value) + ", got " + node.Scalar());
-    return v;
-  }
-  bool Bool(const YAML::Node& node, const std::string& key) const {
-    if (node.IsScalar() && node.Tag() != "!") {
-      const std::string& s = node.Scalar();
-      if (s == "true" || s == "True" || s == "TRUE") return true;
-      if (s == "false" || s == "False" || s == "FALSE") return false;
-    }
-    Fail(node, key, "expected true or false, got " + Describe(node));
-  }
-  std::string String(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) Fail(node, key, "expected a string, got " + Describe(node));
-    return node.Scalar();
-  }
-  std::vector<double> Numbers(const YAML::Node& node, const std::string& key, size_t size) const {
-    if (!node.IsSequence() || node.size() != size) {
-      Fail(node, key, "expected a list of " + std::to_string(size) + " numbers, got " + Describe(node));
-    }
-    std::vector<double> v;
-    for (size_t i = 0; i < size; ++i) v.push_back(Number(node[i], Index(key, i)));
-    return v;
-  }
-  Vec3 Vector3(const YAML::Node& node, const std::string& key) const {
-    const auto v = Numbers(node, key, 3);
-    return Vec3(v[0], v[1], v[2]);
-  }
-  Vec2 Vector2(const YAML::Node& node, const std::string& key) const {
-    const auto v = Numbers(node, key, 2);
-    return Vec2(v[0], v[1]);
-  }
-  /// [a, b, c] (a diagonal) or [[3], [3], [3]]; symmetric positive definite.
-  Mat3 Inertia(const YAML::Node& node, const std::string& key) const {
-    Mat3 m = Mat3::Zero();
-    if (node.IsSequence() && node.size() == 3 && node[0].IsSequence()) {
-      for (size_t r = 0; r < 3; ++r) m.row(static_cast<Eigen::Index>(r)) = Vector3(node[r], Index(key, r)).transpose();
-    } else if (node.IsSequence() && node.size() == 3) {
-      m = Vector3(node, key).asDiagonal();
-    } else {
-      Fail(node, key, "expected 3 diagonal entries or a 3x3 matrix, got " + Describe(node));
-    }
-    if ((m - m.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + m.norm())) Fail(node, key, "must be symmetric");
-    Eigen::LLT<Mat3> llt(m);
-    if (llt.info() != Eigen::Success) Fail(node, key, "must be positive definite");
-    return m;
-  }
-
-  static std::string Describe(const YAML::Node& node) {
-    if (!node.IsDefined() || node.IsNull()) return "nothing";
-    if (node.IsScalar()) return Quote(node.Scalar());
-    if (node.IsSequence()) return "a list of " + std::to_string(node.size());
-    if (node.IsMap()) return "a map";
-    return "something else";
-  }
-
-  const std::string& file() const { return file_; }
-
- private:
-  std::string file_;
+struct Reader {
+  std::string file;
+  Scenario* scenario;  ///< being read: takes the warnings; keys may refer to what was read before them
 };
 
-// ---- Sections -------------------------------------------------------------------------------------
+// A node of the file and its key path; every failure names the file, the position and the key. A missing
+// key has an undefined node, and its errors point at the enclosing map.
+struct At {
+  const Reader* in;
+  YAML::Node node;
+  std::string path;
+  YAML::Mark mark;
 
-void ReadWeights(const Reader& in, const YAML::Node& n, const std::string& path, CostWeights& w) {
-  in.CheckKeys(n, path, {"W_p", "w_q", "W_pdot", "W_omega", "W_r", "W_f", "W_tau", "w0", "wN"});
-  auto positive3 = [&](const char* key, Vec3& v) {
-    if (const YAML::Node c = n[key]) {
-      v = in.Vector3(c, Join(path, key));
-      if (!(v.array() > 0.0).all()) in.Fail(c, Join(path, key), "every entry must be positive");
+  explicit operator bool() const { return node.IsDefined(); }
+  At operator[](const std::string& key) const {
+    return Child(node.IsMap() ? node[key] : Undefined(), Join(path, key));
+  }
+  At operator[](size_t i) const { return Child(node.IsSequence() ? node[i] : Undefined(), Index(path, i)); }
+  At Child(const YAML::Node& n, std::string p) const {
+    return n.IsDefined() ? At{in, n, std::move(p), n.Mark()} : At{in, Undefined(), std::move(p), mark};
+  }
+  static YAML::Node Undefined() { return YAML::Node(YAML::NodeType::Undefined); }
+  size_t size() const { return node.size(); }
+
+  int line() const { return mark.line >= 0 ? mark.line + 1 : 0; }
+  int column() const { return mark.line >= 0 ? mark.column + 1 : 0; }
+  [[noreturn]] void Fail(const std::string& problem) const {
+    throw ScenarioError(in->file, line(), column(), path, problem);
+  }
+  void Warn(const std::string& message) const {
+    in->scenario->warnings.push_back(Where(in->file, line(), column(), "", "warning: " + message));
+  }
+  void ExpectMap() const {
+    const std::string what = path.empty() ? "(top level)" : path;
+    if (!node.IsMap()) At{in, node, what, mark}.Fail("expected a map of keys, got " + Describe(node));
+  }
+  void ExpectList() const {
+    if (!node.IsSequence()) Fail("expected a list, got " + Describe(node));
+  }
+  /// Every key must be in `allowed`, and appear once.
+  void CheckKeys(const std::vector<std::string>& allowed) const {
+    ExpectMap();
+    std::set<std::string> seen;
+    for (auto it = node.begin(); it != node.end(); ++it) {
+      if (!it->first.IsScalar()) Child(it->first, path).Fail("keys must be plain names");
+      const std::string name = it->first.Scalar();
+      const At key = Child(it->first, Join(path, name));
+      if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+        std::string best;
+        size_t best_d = 3;
+        for (const std::string& a : allowed) {
+          if (const size_t d = EditDistance(name, a); d < best_d) best_d = d, best = a;
+        }
+        key.Fail("unknown key" + (best.empty() ? "" : "; did you mean " + Quote(best) + "?") +
+                 " (allowed here: " + JoinNames(allowed) + ")");
+      }
+      if (!seen.insert(name).second) key.Fail("appears twice");
     }
-  };
-  auto positive = [&](const char* key, double& v) {
-    if (const YAML::Node c = n[key]) v = in.Positive(c, Join(path, key));
-  };
-  positive3("W_p", w.W_p);
-  positive("w_q", w.w_q);
-  positive3("W_pdot", w.W_pdot);
-  positive3("W_omega", w.W_omega);
-  positive3("W_r", w.W_r);
-  positive3("W_f", w.W_f);
-  positive3("W_tau", w.W_tau);
-  positive("w0", w.w0);
-  positive("wN", w.wN);
+  }
+};
+
+// ---- Values ---------------------------------------------------------------------------------------
+
+/// `what`: "a number" (a double) or "a whole number" (an integer); a quoted string is neither.
+template <class N>
+N ParseScalar(const At& a, const std::string& what) {
+  if (!a.node.IsScalar()) a.Fail("expected " + what + ", got " + Describe(a.node));
+  const std::string& text = a.node.Scalar();
+  const std::string expected = "expected " + what + ", got ";
+  if (a.node.Tag() == "!") {
+    a.Fail(expected + (std::is_integral_v<N> ? "" : "the quoted string ") + Quote(text));
+  }
+  std::string_view s = text;
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  N v{};
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  if (ec != std::errc() || ptr != s.data() + s.size() || s.empty()) a.Fail(expected + Quote(text));
+  return v;
 }
 
-void ReadMpc(const Reader& in, const YAML::Node& n, SimulationConfig& c) {
-  const std::string path = "mpc";
-  in.CheckKeys(n, path, {"rate", "horizon", "dt", "mu", "reference_leash", "delay_by_solve_time", "weights", "penalty",
-                         "constraints", "sqp"});
-  OcpSettings& o = c.mpc.ocp;
-  if (const YAML::Node x = n["rate"]) c.mpc_rate = in.Positive(x, "mpc.rate");
-  if (const YAML::Node x = n["horizon"]) o.horizon = static_cast<int>(in.Integer(x, "mpc.horizon", 1));
-  if (const YAML::Node x = n["dt"]) o.dt = in.Positive(x, "mpc.dt");
-  if (const YAML::Node x = n["mu"]) o.mu = in.Positive(x, "mpc.mu");
-  if (const YAML::Node x = n["reference_leash"]) o.reference_leash = in.Number(x, "mpc.reference_leash");
-  if (const YAML::Node x = n["delay_by_solve_time"]) c.delay_by_solve_time = in.Bool(x, "mpc.delay_by_solve_time");
-  if (const YAML::Node x = n["weights"]) ReadWeights(in, x, "mpc.weights", o.weights);
-  if (const YAML::Node x = n["penalty"]) {
-    in.CheckKeys(x, "mpc.penalty", {"K", "eps"});
-    PenaltySettings all = o.penalty[PenaltyFamily::kLegReach];
-    if (const YAML::Node y = x["K"]) all.K = in.Positive(y, "mpc.penalty.K");
-    if (const YAML::Node y = x["eps"]) all.eps = in.Positive(y, "mpc.penalty.eps");
-    o.penalty.SetAll(all);
+double ParseNumber(const At& a) {
+  const double v = ParseScalar<double>(a, "a number");
+  if (!std::isfinite(v)) a.Fail("must be finite, got " + Quote(a.node.Scalar()));
+  return v;
+}
+
+std::vector<double> ParseNumbers(const At& a, size_t size) {
+  if (!a.node.IsSequence() || a.size() != size) {
+    a.Fail("expected a list of " + std::to_string(size) + " numbers, got " + Describe(a.node));
   }
-  if (const YAML::Node x = n["constraints"]) {
-    in.CheckKeys(x, "mpc.constraints", {"leg_reach", "arm_reach", "unilateral", "friction", "ditches", "regions"});
-    ConstraintSwitches& s = o.constraints;
-    for (auto [key, flag] : std::initializer_list<std::pair<const char*, bool*>>{
-             {"leg_reach", &s.leg_reach}, {"arm_reach", &s.arm_reach}, {"unilateral", &s.unilateral},
-             {"friction", &s.friction}, {"ditches", &s.ditches}, {"regions", &s.regions}}) {
-      if (const YAML::Node y = x[key]) *flag = in.Bool(y, Join("mpc.constraints", key));
-    }
+  std::vector<double> v;
+  for (size_t i = 0; i < size; ++i) v.push_back(ParseNumber(a[i]));
+  return v;
+}
+
+template <int N>
+Json ToJson(const Eigen::Matrix<double, N, 1>& v) {
+  Json j = Json::array();
+  for (const double x : v) j.push_back(x);
+  return j;
+}
+Json ToJson(const Mat3& m) {
+  return Json::array({ToJson<3>(m.row(0)), ToJson<3>(m.row(1)), ToJson<3>(m.row(2))});
+}
+
+/// One kind of value: its type and range as documented, how it is read and written.
+template <class V>
+struct Codec {
+  std::string type;
+  std::function<V(const At&)> read;
+  std::function<Json(const V&)> write = [](const V& v) { return Json(v); };
+};
+
+const Codec<double> kNumber{"number", ParseNumber};
+/// `base`, then a range check failing with "<problem>, got <value>".
+Codec<double> Limit(const Codec<double>& base, std::string type, std::string problem, bool (*ok)(double)) {
+  return {std::move(type), [base, ok, problem](const At& a) {
+            const double v = base.read(a);
+            if (!ok(v)) a.Fail(problem + ", got " + a.node.Scalar());
+            return v;
+          }};
+}
+const auto kPositive = Limit(kNumber, "number > 0", "must be positive", [](double v) { return v > 0.0; });
+const auto kNonNegative =
+    Limit(kNumber, "number >= 0", "must not be negative", [](double v) { return v >= 0.0; });
+const auto kUnitOpen = Limit(kNumber, "number in (0, 1)", "must lie strictly between 0 and 1",
+                             [](double v) { return v > 0.0 && v < 1.0; });
+const auto kDuty =
+    Limit(kPositive, "number in (0, 1]", "must be at most 1", [](double v) { return v <= 1.0; });
+const auto kFraction =
+    Limit(kNonNegative, "number in [0, 1)", "must be below 1", [](double v) { return v < 1.0; });
+const auto kTilt =
+    Limit(kPositive, "number in (0, 180]", "must be at most 180", [](double v) { return v <= 180.0; });
+
+template <class I>
+Codec<I> Int(long min) {
+  return {"integer >= " + std::to_string(min), [min](const At& a) {
+            const long v = ParseScalar<long>(a, "a whole number");
+            if (v < min) a.Fail("must be at least " + std::to_string(min) + ", got " + a.node.Scalar());
+            return static_cast<I>(v);
+          }};
+}
+
+bool ParseBool(const At& a) {
+  const std::string s = a.node.IsScalar() && a.node.Tag() != "!" ? a.node.Scalar() : "";
+  if (s == "true" || s == "True" || s == "TRUE") return true;
+  if (s != "false" && s != "False" && s != "FALSE") a.Fail("expected true or false, got " + Describe(a.node));
+  return false;
+}
+std::string ParseString(const At& a) {
+  if (!a.node.IsScalar()) a.Fail("expected a string, got " + Describe(a.node));
+  return a.node.Scalar();
+}
+const Codec<bool> kBool{"true | false", ParseBool};
+const Codec<std::string> kString{"string", ParseString};
+/// One of `names`; anything else fails with "unknown <what> 'x' (known: ...)".
+Codec<std::string> OneOf(std::vector<std::string> names, std::string what) {
+  return {JoinNames(names, " | "), [names, what](const At& a) {
+            std::string s = kString.read(a);
+            if (std::find(names.begin(), names.end(), s) == names.end()) {
+              a.Fail("unknown " + what + " " + Quote(s) + " (known: " + JoinNames(names) + ")");
+            }
+            return s;
+          }};
+}
+
+template <int N>
+Codec<Eigen::Matrix<double, N, 1>> Vector(std::string type, bool positive = false) {
+  return {std::move(type),
+          [positive](const At& a) {
+            const Eigen::Matrix<double, N, 1> v(ParseNumbers(a, N).data());
+            if (positive && !(v.array() > 0.0).all()) a.Fail("every entry must be positive");
+            return v;
+          },
+          [](const Eigen::Matrix<double, N, 1>& v) { return ToJson<N>(v); }};
+}
+/// Exactly N values of `codec`.
+template <size_t N, class V>
+Codec<std::array<V, N>> Each(const Codec<V>& codec, std::string type, std::string wrong_size) {
+  return {std::move(type),
+          [codec, wrong_size](const At& a) {
+            if (!a.node.IsSequence() || a.size() != N) a.Fail(wrong_size + Describe(a.node));
+            std::array<V, N> v;
+            for (size_t i = 0; i < N; ++i) v[i] = codec.read(a[i]);
+            return v;
+          },
+          [codec](const std::array<V, N>& v) {
+            Json j = Json::array();
+            for (const V& x : v) j.push_back(codec.write(x));
+            return j;
+          }};
+}
+const auto kVec2 = Vector<2>("[x, y]");
+const auto kVec3 = Vector<3>("[x, y, z]");
+const auto kPositiveVec3 = Vector<3>("[x, y, z], each > 0", true);
+const Codec<Vec2> kInterval{"[lo, hi], lo < hi",
+                            [](const At& a) {
+                              const Vec2 v = kVec2.read(a);
+                              if (!(v[1] > v[0])) a.Fail("needs lo < hi");
+                              return v;
+                            },
+                            kVec2.write};
+
+/// [a, b, c] (a diagonal) or [[3], [3], [3]]; symmetric positive definite.
+Mat3 ParseInertia(const At& a) {
+  Mat3 m = Mat3::Zero();
+  if (a.node.IsSequence() && a.size() == 3 && a.node[0].IsSequence()) {
+    for (size_t r = 0; r < 3; ++r) m.row(static_cast<Eigen::Index>(r)) = kVec3.read(a[r]).transpose();
+  } else if (a.node.IsSequence() && a.size() == 3) {
+    m = kVec3.read(a).asDiagonal();
+  } else {
+    a.Fail("expected 3 diagonal entries or a 3x3 matrix, got " + Describe(a.node));
   }
-  if (const YAML::Node x = n["sqp"]) {
-    const std::string p = "mpc.sqp";
-    in.CheckKeys(x, p, {"max_iterations", "max_iterations_first", "step_tolerance", "constraint_tolerance",
-                        "merit_equality_weight", "armijo", "backtrack", "max_backtracks", "qp_backend",
-                        "rti_line_search"});
-    SqpSettings& s = c.mpc.sqp;
-    if (const YAML::Node y = x["rti_line_search"]) s.rti_line_search = in.Bool(y, p + ".rti_line_search");
-    if (const YAML::Node y = x["max_iterations"]) s.max_iterations = static_cast<int>(in.Integer(y, p + ".max_iterations", 1));
-    if (const YAML::Node y = x["max_iterations_first"]) {
-      s.max_iterations_first = static_cast<int>(in.Integer(y, p + ".max_iterations_first", 1));
+  if ((m - m.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + m.norm())) a.Fail("must be symmetric");
+  if (Eigen::LLT<Mat3>(m).info() != Eigen::Success) a.Fail("must be positive definite");
+  return m;
+}
+const Codec<Mat3> kInertia{"[xx, yy, zz] | [[3], [3], [3]], symmetric positive definite", ParseInertia,
+                           [](const Mat3& m) { return ToJson(m); }};
+
+// ---- Tables ---------------------------------------------------------------------------------------
+
+/// The documentation being written: the sections, and the rows of the table of deprecated keys.
+struct Doc {
+  std::string md, deprecated;
+};
+
+/// A default for the docs: "[0, 0, -9.81]", "1e-08", "true".
+std::string Pretty(const Json& j) {
+  if (j.is_array() || j.is_object()) {
+    std::string s;
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      s += (s.empty() ? "" : ", ") + (j.is_object() ? it.key() + ": " : "") + Pretty(*it);
     }
-    if (const YAML::Node y = x["step_tolerance"]) s.step_tolerance = in.Positive(y, p + ".step_tolerance");
-    if (const YAML::Node y = x["constraint_tolerance"]) {
-      s.constraint_tolerance = in.Positive(y, p + ".constraint_tolerance");
-    }
-    if (const YAML::Node y = x["merit_equality_weight"]) {
-      s.merit_equality_weight = in.Positive(y, p + ".merit_equality_weight");
-    }
-    auto unit_open = [&](const YAML::Node& y, const std::string& key) {
-      const double v = in.Number(y, key);
-      if (!(v > 0.0 && v < 1.0)) in.Fail(y, key, "must lie strictly between 0 and 1, got " + y.Scalar());
-      return v;
-    };
-    if (const YAML::Node y = x["armijo"]) s.armijo = unit_open(y, p + ".armijo");
-    if (const YAML::Node y = x["backtrack"]) s.backtrack = unit_open(y, p + ".backtrack");
-    if (const YAML::Node y = x["max_backtracks"]) s.max_backtracks = static_cast<int>(in.Integer(y, p + ".max_backtracks", 0));
-    if (const YAML::Node y = x["qp_backend"]) {
-      s.qp_backend = in.String(y, p + ".qp_backend");
-      if (s.qp_backend != "riccati" && s.qp_backend != "sparse_kkt") {
-        in.Fail(y, p + ".qp_backend", "unknown back-end " + Quote(s.qp_backend) + " (known: riccati, sparse_kkt)");
+    return j.is_array() ? "[" + s + "]" : "{" + s + "}";
+  }
+  std::ostringstream os;
+  if (j.is_number_float()) os << std::setprecision(6) << j.get<double>();
+  if (j.is_string()) os << (j.get<std::string>().empty() ? "\"\"" : j.get<std::string>());
+  return j.is_number_float() || j.is_string() ? os.str() : j.dump();
+}
+
+/// A Markdown table cell.
+std::string Cell(const std::string& s) {
+  std::string cell;
+  for (const char c : s) cell += c == '|' ? std::string("\\|") : std::string(1, c);
+  return cell;
+}
+
+template <class T>
+using ReadFn = std::function<void(const At&, T&)>;
+using DocFn = std::function<void(const std::string& path, int level, Doc&)>;
+
+/// One key of a map whose values land in a T.
+template <class T>
+struct Key {
+  std::string name, type, unit, doc;
+  ReadFn<T> read;                            ///< when the key is present (or `always`)
+  std::function<Json(const T&)> write = {};  ///< empty: never written (shorthands, deprecated keys)
+  DocFn sub = {};                            ///< documents the maps nested under it
+  std::optional<std::string> def = {};       ///< the default as documented, when not the default T's
+  std::string required = {};                 ///< the error when it is missing; empty: optional
+  std::string replaced_by = {};              ///< deprecated, replaced by this (relative) key; read first
+  bool always = false;                       ///< read even when absent (a nested map: its checks apply)
+
+  Key& Required(std::string message) { return required = std::move(message), *this; }
+  Key& Default(std::string text) { return def = std::move(text), *this; }
+  Key& Deprecated(std::string replacement) { return replaced_by = std::move(replacement), *this; }
+  Key& Sub(DocFn f) { return sub = std::move(f), *this; }
+};
+
+/// Binds a key to a member of the target: AT(mpc.ocp.dt).
+#define AT(member) \
+  [](auto& x) -> auto& { return x.member; }
+
+template <class T>
+struct Table {
+  std::string note;          ///< for the docs
+  std::vector<Key<T>> keys;  ///< in the order they are read, written and documented
+  ReadFn<T> before, after;   ///< around the keys (also when the map is absent)
+  std::string deprecation;   ///< why the deprecated keys are, and what follows their replacements
+  std::string deprecation_hint;
+
+  Key<T>& Custom(std::string name, std::string type, std::string unit, std::string doc, ReadFn<T> read,
+                 std::function<Json(const T&)> write = {}) {
+    return keys.emplace_back(Key<T>{std::move(name), std::move(type), std::move(unit), std::move(doc),
+                                    std::move(read), std::move(write)});
+  }
+  template <class V, class Get>
+  Key<T>& Field(std::string name, const Codec<V>& codec, Get get, std::string unit, std::string doc) {
+    return Custom(
+        std::move(name), codec.type, std::move(unit), std::move(doc),
+        [codec, get](const At& a, T& t) { get(t) = codec.read(a); },
+        [codec, get](const T& t) { return codec.write(get(t)); });
+  }
+  template <class U, class Get>
+  Key<T>& Map(std::string name, const Table<U>& table, Get get, std::string doc) {
+    Key<T>& k = Custom(
+        std::move(name), "map", "", std::move(doc),
+        [&table, get](const At& a, T& t) { table.Read(a, get(t)); },
+        [&table, get](const T& t) { return table.Write(get(t)); });
+    k.always = true;
+    return k.Sub([&table](const std::string& p, int level, Doc& d) { table.Document(p, "", level, d); });
+  }
+  template <class E, class Get>
+  Key<T>& List(std::string name, const Table<E>& table, Get get, std::string doc, bool or_one = false) {
+    return Custom(
+               std::move(name), or_one ? "list of maps, or one map" : "list of maps", "", std::move(doc),
+               [&table, get, or_one](const At& a, T& t) { get(t) = table.ReadList(a, or_one); },
+               [&table, get](const T& t) { return table.WriteList(get(t)); })
+        .Sub([&table](const std::string& p, int level, Doc& d) { table.Document(p + "[]", "", level, d); });
+  }
+
+  /// `a` may be absent: then only `before`, `after` and the `always` keys run.
+  void Read(const At& a, T& t) const {
+    if (a) {
+      std::vector<std::string> names;
+      for (const Key<T>& k : keys) names.push_back(k.name);
+      a.CheckKeys(names);
+      for (const Key<T>& k : keys) {
+        if (!k.required.empty() && !a[k.name]) a[k.name].Fail(k.required);
       }
     }
-  }
-  if (auto e = c.mpc.Validate(); !e.empty()) in.Fail(n, "mpc", e);
-}
-
-void ReadFailures(const Reader& in, const YAML::Node& n, FailureThresholds& th) {
-  const std::string p = "failures";
-  in.CheckKeys(n, p, {"grip_margin", "leg_margin", "fall_height_fraction", "max_tilt_deg", "fatal"});
-  if (const YAML::Node x = n["grip_margin"]) th.grip_margin = in.NonNegative(x, p + ".grip_margin");
-  if (const YAML::Node x = n["leg_margin"]) th.leg_margin = in.NonNegative(x, p + ".leg_margin");
-  if (const YAML::Node x = n["fall_height_fraction"]) {
-    th.fall_height_fraction = in.NonNegative(x, p + ".fall_height_fraction");
-    if (th.fall_height_fraction >= 1.0) in.Fail(x, p + ".fall_height_fraction", "must be below 1");
-  }
-  if (const YAML::Node x = n["max_tilt_deg"]) {
-    const double deg = in.Positive(x, p + ".max_tilt_deg");
-    if (deg > 180.0) in.Fail(x, p + ".max_tilt_deg", "must be at most 180");
-    th.max_tilt = deg * kPi / 180.0;
-  }
-  if (const YAML::Node x = n["fatal"]) {
-    in.ExpectSequence(x, p + ".fatal");
-    th.fatal.fill(false);
-    for (size_t i = 0; i < x.size(); ++i) {
-      const std::string name = in.String(x[i], Index(p + ".fatal", i));
-      const auto check = FailureCheckFromString(name);
-      if (!check) {
-        std::vector<std::string> names;
-        for (int c = 0; c < kNumFailureChecks; ++c) names.emplace_back(ToString(static_cast<FailureCheck>(c)));
-        in.Fail(x[i], Index(p + ".fatal", i), "unknown check " + Quote(name) + " (known: " + JoinNames(names) + ")");
+    if (before) before(a, t);
+    std::vector<At> old;
+    std::vector<std::string> paths, uses;
+    for (const bool deprecated : {true, false}) {  // the deprecated keys first: the others override them
+      for (const Key<T>& k : keys) {
+        if (k.replaced_by.empty() == deprecated) continue;
+        const At x = a[k.name];
+        if (x || k.always) k.read(x, t);
+        if (x && deprecated) {
+          old.push_back(x);
+          paths.push_back(x.path);
+          uses.push_back(Join(a.path, k.replaced_by));
+        }
       }
-      th.fatal[Z(static_cast<int>(*check))] = true;
+    }
+    if (!old.empty()) {  // one warning for all of them
+      old[0].Warn(JoinNames(paths, " and ") + (old.size() == 1 ? " is" : " are") +
+                  " deprecated: " + deprecation + "; use " + JoinNames(uses, " and ") + deprecation_hint);
+    }
+    if (after) after(a, t);
+  }
+  std::vector<T> ReadList(const At& a, bool or_one = false) const {
+    std::vector<T> v;
+    if (or_one && a.node.IsMap()) {
+      Read(a, v.emplace_back());
+    } else {
+      a.ExpectList();
+      for (size_t i = 0; i < a.size(); ++i) Read(a[i], v.emplace_back());
+    }
+    return v;
+  }
+
+  Json Write(const T& t) const {
+    Json j = Json::object();
+    for (const Key<T>& k : keys) {
+      if (!k.write) continue;
+      if (Json v = k.write(t); !v.is_discarded()) j[k.name] = std::move(v);
+    }
+    return j;
+  }
+  Json WriteList(const std::vector<T>& v) const {
+    Json j = Json::array();
+    for (const T& e : v) j.push_back(Write(e));
+    return j;
+  }
+
+  /// A section for this map at heading `level`, then one for each map nested in it.
+  void Document(const std::string& path, const std::string& title, int level, Doc& d) const {
+    d.md +=
+        std::string(Z(std::min(level, 6)), '#') + " " + (title.empty() ? "`" + path + "`" : title) + "\n\n";
+    if (!note.empty()) d.md += note + "\n\n";
+    d.md += "| key | type | unit | default | meaning |\n|---|---|---|---|---|\n";
+    const T defaults{};
+    for (const Key<T>& k : keys) {
+      std::string def = !k.required.empty() ? "required" : k.def.value_or("");
+      if (k.required.empty() && !k.def && k.write && !k.always) def = "`" + Pretty(k.write(defaults)) + "`";
+      std::string doc = k.doc;
+      if (!k.replaced_by.empty()) {
+        const std::string by = "`" + Join(path, k.replaced_by) + "`";
+        doc += "; **deprecated**: use " + by;
+        d.deprecated += "| `" + Join(path, k.name) + "` | " + by + " (" + deprecation + ") |\n";
+      }
+      d.md += "| `" + Join(path, k.name) + "` | `" + Cell(k.type) + "` | " + k.unit + " | " + Cell(def) +
+              " | " + Cell(doc) + " |\n";
+    }
+    d.md += "\n";
+    for (const Key<T>& k : keys) {
+      if (k.sub) k.sub(Join(path, k.name), level + 1, d);
     }
   }
-}
+};
 
-std::shared_ptr<const HeightMap> ReadTerrain(const Reader& in, const YAML::Node& n) {
-  const std::string p = "terrain";
-  in.ExpectMap(n, p);
-  std::string kind = "flat";
-  if (const YAML::Node k = n["kind"]) kind = in.String(k, p + ".kind");
+/// Runs `f`; a std::invalid_argument it throws (a constructor's check) fails at `a`.
+template <class F>
+void OrFail(const At& a, F f) {
   try {
-    if (kind == "flat") {
-      in.CheckKeys(n, p, {"kind", "height"});
-      double height = 0.0;
-      if (const YAML::Node x = n["height"]) height = in.Number(x, p + ".height");
-      return std::make_shared<FlatTerrain>(height);
+    f();
+  } catch (const std::invalid_argument& e) {
+    a.Fail(e.what());
+  }
+}
+
+/// The table filled by `Fill`, built once.
+template <class T>
+T TargetOf(void (*)(Table<T>&));
+template <auto Fill>
+const auto& Of() {
+  static const auto table = [] {
+    Table<decltype(TargetOf(Fill))> t;
+    Fill(t);
+    return t;
+  }();
+  return table;
+}
+/// A T read by the table filled by `Fill`.
+template <auto Fill>
+auto ReadSpec(const At& a) {
+  decltype(TargetOf(Fill)) spec;
+  Of<Fill>().Read(a, spec);
+  return spec;
+}
+
+// ---- The schema -----------------------------------------------------------------------------------
+
+void FillWeights(Table<CostWeights>& t) {
+  t.note = "Weights of the cost (12a)-(13b); diagonal matrices by their diagonals, every entry > 0.";
+  t.Field("W_p", kPositiveVec3, AT(W_p), "", "(12a) body positions");
+  t.Field("w_q", kPositive, AT(w_q), "", "(12b) body orientations");
+  t.Field("W_pdot", kPositiveVec3, AT(W_pdot), "", "(12c) linear velocities");
+  t.Field("W_omega", kPositiveVec3, AT(W_omega), "", "(12d) angular velocities");
+  t.Field("W_r", kPositiveVec3, AT(W_r), "", "(13a) footholds");
+  t.Field("W_f", kPositiveVec3, AT(W_f), "", "(13a), (13b) foot and hand forces");
+  t.Field("W_tau", kPositiveVec3, AT(W_tau), "", "(13b) hand torques");
+  t.Field("w0", kPositive, AT(w0), "", "payload priority w^0");
+  t.Field("wN", kPositive, AT(wN), "", "terminal weight w_N");
+}
+
+void FillPenaltySettings(Table<PenaltySettings>& t) {
+  t.Field("K", kPositive, AT(K), "cost/unit²", "stiffness of the penalty (15)");
+  t.Field("eps", kPositive, AT(eps), "unit", "blend width of the penalty (15)");
+}
+
+void FillPenalty(Table<PenaltyFamilies>& t) {
+  t.note =
+      "The C² penalty (15) per inequality family, in the family's unit (metres or newtons). The deprecated "
+      "`K` "
+      "and `eps` directly under `mpc.penalty` set every family; when both forms appear, they apply first and "
+      "the per-family keys override them.";
+  const char* what[] = {
+      "(8a) leg reach, metres",      "(8b) arm reach, metres", "(9) unilateral contact, newtons",
+      "(10) friction cone, newtons", "(11) ditches, metres",   "convex allowed regions, metres"};
+  std::vector<std::string> families;
+  for (int f = 0; f < kNumPenaltyFamilies; ++f) {
+    const auto family = static_cast<PenaltyFamily>(f);
+    families.emplace_back(ToString(family));
+    t.Map(
+        ToString(family), Of<FillPenaltySettings>(), [family](auto& p) -> auto& { return p[family]; },
+        what[f]);
+  }
+  for (auto [name, member] : {std::pair{"K", &PenaltySettings::K}, std::pair{"eps", &PenaltySettings::eps}}) {
+    t.Custom(name, kPositive.type, "", std::string(name) + " of every family",
+             [member](const At& a, PenaltyFamilies& p) {
+               for (PenaltySettings& s : p.family) s.*member = kPositive.read(a);
+             })
+        .Deprecated("<family>." + std::string(name));
+  }
+  t.deprecation = "the old form sets every family alike";
+  t.deprecation_hint = " (" + JoinNames(families) + ")";
+}
+
+void FillConstraints(Table<ConstraintSwitches>& t) {
+  t.note = "Which inequality families the controller enforces.";
+  t.Field("leg_reach", kBool, AT(leg_reach), "", "(8a) hip-to-foot reach");
+  t.Field("arm_reach", kBool, AT(arm_reach), "", "(8b) shoulder-to-hand reach");
+  t.Field("unilateral", kBool, AT(unilateral), "", "(9) feet push, never pull");
+  t.Field("friction", kBool, AT(friction), "", "(10) friction pyramid");
+  t.Field("ditches", kBool, AT(ditches), "", "(11) no stance foot in a ditch");
+  t.Field("regions", kBool, AT(regions), "", "stance feet inside the allowed regions");
+}
+
+void FillSqp(Table<SqpSettings>& t) {
+  t.Field("max_iterations", Int<int>(1), AT(max_iterations), "", "per MPC step (1: real-time iteration)");
+  t.Field("max_iterations_first", Int<int>(1), AT(max_iterations_first), "", "for the first (cold) solve");
+  t.Field("step_tolerance", kPositive, AT(step_tolerance), "", "converged: max abs(step) below this ...");
+  t.Field("constraint_tolerance", kPositive, AT(constraint_tolerance), "", "... and every dynamics defect");
+  t.Field("merit_equality_weight", kPositive, AT(merit_equality_weight), "",
+          "initial defect weight in the merit");
+  t.Field("armijo", kUnitOpen, AT(armijo), "", "sufficient-decrease constant of the line search");
+  t.Field("backtrack", kUnitOpen, AT(backtrack), "", "step shrink factor of the line search");
+  t.Field("max_backtracks", Int<int>(0), AT(max_backtracks), "", "line-search steps before giving up");
+  t.Field("qp_backend", OneOf({"riccati", "sparse_kkt"}, "back-end"), AT(qp_backend), "", "the QP solver");
+  t.Field("rti_line_search", kBool, AT(rti_line_search), "", "line search after the first solve too");
+}
+
+void FillMpc(Table<SimulationConfig>& t) {
+  t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
+  t.Field("horizon", Int<int>(1), AT(mpc.ocp.horizon), "", "shooting intervals N");
+  t.Field("dt", kPositive, AT(mpc.ocp.dt), "s", "shooting interval");
+  t.Field("mu", kPositive, AT(mpc.ocp.mu), "", "friction coefficient of (10)");
+  t.Field("reference_leash", kNumber, AT(mpc.ocp.reference_leash), "m",
+          "how far the payload reference may run ahead of the payload; <= 0: no cap");
+  t.Field("delay_by_solve_time", kBool, AT(delay_by_solve_time), "",
+          "apply each plan only once its measured solve time has elapsed in simulated time");
+  t.Map("weights", Of<FillWeights>(), AT(mpc.ocp.weights), "cost weights");
+  t.Map("penalty", Of<FillPenalty>(), AT(mpc.ocp.penalty), "penalty (15) per inequality family");
+  t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");
+  t.Map("sqp", Of<FillSqp>(), AT(mpc.sqp), "the SQP solver");
+  t.after = [](const At& a, SimulationConfig& c) {
+    if (auto e = c.mpc.Validate(); !e.empty()) a.Fail(e);
+    if (c.mpc_rate > c.plant.rate) a["rate"].Fail("must not exceed plant_rate");
+  };
+}
+
+void FillPlant(Table<SimulationConfig>& t) {
+  t.note = "The simulated plant, where it differs from the controller's model.";
+  t.before = [](const At&, SimulationConfig& c) {
+    c.plant.mu = c.mpc.ocp.mu;
+  };  // the same ground, unless given
+  t.Field("mu", kNonNegative, AT(plant.mu), "", "friction of the cone forces are projected on")
+      .Default("`mpc.mu`");
+  t.Field("swing_clearance", kNonNegative, AT(plant.swing_clearance), "m", "apex of the logged swing");
+}
+
+void FillFailures(Table<FailureThresholds>& t) {
+  t.note = "When a run fails: the checks and their thresholds.";
+  t.Field("grip_margin", kNonNegative, AT(grip_margin), "m",
+          "allowed shoulder-to-handle excess over arm_reach");
+  t.Field("leg_margin", kNonNegative, AT(leg_margin), "m", "allowed stance-leg excess over leg_reach");
+  t.Field("fall_height_fraction", kFraction, AT(fall_height_fraction), "",
+          "fallen below this fraction of nominal_height above the terrain");
+  t.Field("max_tilt_deg",
+          Codec<double>{kTilt.type, [](const At& a) { return kTilt.read(a) * kPi / 180.0; },
+                        [](const double& rad) { return Json(rad * 180.0 / kPi); }},
+          AT(max_tilt), "deg", "fallen beyond this trunk tilt");
+  std::vector<std::string> names;
+  for (int k = 0; k < kNumFailureChecks; ++k) names.emplace_back(ToString(static_cast<FailureCheck>(k)));
+  using Flags = std::array<bool, kNumFailureChecks>;
+  auto read = [check = OneOf(names, "check")](const At& a) {
+    a.ExpectList();
+    Flags v{};
+    for (size_t i = 0; i < a.size(); ++i) {
+      v[Z(static_cast<int>(*FailureCheckFromString(check.read(a[i]))))] = true;
     }
+    return v;
+  };
+  auto write = [names](const Flags& v) {
+    Json j = Json::array();
+    for (size_t k = 0; k < v.size(); ++k) {
+      if (v[k]) j.push_back(names[k]);
+    }
+    return j;
+  };
+  const Codec<Flags> fatal{"list of " + JoinNames(names, " | "), read, write};
+  t.Field("fatal", fatal, AT(fatal), "", "the checks that end the run (the others are only counted)");
+}
+
+void FillPayload(Table<SimulationConfig>& t) {
+  t.Field("mass", kPositive, AT(team.payload.mass), "kg", "m^0, as the controller knows it");
+  t.Field("inertia", kInertia, AT(team.payload.inertia), "kg m²", "I^0, body frame");
+  t.Field("size", kPositiveVec3, AT(team.payload.size), "m", "box extent, for drawing and reference only");
+  const Codec<Vec3> xy_or_xyz{"[x, y] | [x, y, z]",
+                              [](const At& a) {
+                                if (!a.node.IsSequence() || a.size() != 2) return kVec3.read(a);
+                                const Vec2 xy = kVec2.read(a);
+                                return Vec3(xy.x(), xy.y(), std::numeric_limits<double>::quiet_NaN());
+                              },
+                              kVec3.write};
+  t.Field("initial_position", xy_or_xyz, AT(payload_initial_position), "m",
+          "world; without z, the height at which the controller's reference rests it on the hands")
+      .Default("`" + Pretty(ToJson<2>(SimulationConfig{}.payload_initial_position.head<2>())) + "`");
+  t.Field("initial_yaw", kNumber, AT(payload_initial_yaw), "rad", "initial heading");
+}
+
+struct GaitEntry {
+  double at = 0.0;
+  Gait gait;
+};
+
+Gait ParseGaitName(const At& a) {
+  const auto g = Gait::FromName(kString.read(a));
+  if (!g) {
+    a.Fail("unknown gait " + Quote(a.node.Scalar()) + " (known: " + JoinNames(Gait::BuiltinNames()) + ")");
+  }
+  return *g;
+}
+const Codec<Gait>& GaitByName() {
+  static const Codec<Gait> codec{JoinNames(Gait::BuiltinNames(), " | "), ParseGaitName,
+                                 [](const Gait& g) { return Json(g.name); }};
+  return codec;
+}
+
+void FillGait(Table<GaitEntry>& t) {
+  t.note =
+      "A robot's gait: a name, one map, or a list of maps switching gait at their start times. The map forms "
+      "can override the named gait's period, duty and phase offsets.";
+  const auto offsets =
+      Each<kNumFeet>(Limit(kNumber, "", "must be in [0, 1)", [](double v) { return v >= 0.0 && v < 1.0; }),
+                     "[LF, RF, LH, RH], each in [0, 1)", "expected a list of 4 numbers, got ");
+  t.Field("at", kNonNegative, AT(at), "s", "start time: 0 for the first gait, increasing after it");
+  t.Field("gait", GaitByName(), AT(gait), "", "the gait's name").Required("needs the gait's name");
+  t.Field("period", kPositive, AT(gait.period), "s", "gait cycle").Default("the named gait's");
+  t.Field("duty", kDuty, AT(gait.duty_factor), "", "stance fraction of each leg").Default("the named gait's");
+  t.Field("phase_offset", offsets, AT(gait.phase_offset), "cycles", "per leg").Default("the named gait's");
+  t.after = [](const At& a, GaitEntry& e) {
+    if (auto err = e.gait.Validate(); !err.empty()) a.Fail(err);
+  };
+}
+
+// A name, one map, or a list of maps.
+std::vector<GaitEntry> ReadGaits(const At& a) {
+  auto one = [](const At& g) {
+    return g.node.IsScalar() ? GaitEntry{0.0, GaitByName().read(g)} : ReadSpec<FillGait>(g);
+  };
+  if (!a.node.IsSequence()) {
+    if (a.node.IsMap() && a["at"] && kNonNegative.read(a["at"]) != 0.0) {
+      a["at"].Fail("a single gait starts at 0; give a list of gaits to change gait later");
+    }
+    return {one(a)};
+  }
+  if (a.size() == 0) a.Fail("needs at least one gait");
+  std::vector<GaitEntry> v;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (i > 0 && !(a[i].node.IsMap() && a[i]["at"])) {
+      a[i]["at"].Fail("every gait after the first needs its start time `at`");
+    }
+    v.push_back(one(a[i]));
+    if (i == 0 && v[0].at != 0.0) a[i]["at"].Fail("the first gait must start at 0");
+    if (i > 0 && !(v[i].at > v[i - 1].at)) a[i]["at"].Fail("gait changes must be in increasing time order");
+  }
+  return v;
+}
+
+struct RobotEntry {
+  std::string preset;
+  RobotDescription robot;
+  HandAttachment handle;
+  std::vector<GaitEntry> gaits;
+  double phase_shift = 0.0;
+  GaitSchedule schedule;  ///< from gaits and phase_shift
+};
+
+void FillRobot(Table<RobotEntry>& t) {
+  t.note =
+      "A robot starts from its preset (data/presets), else from the defaults below; every other key given "
+      "overrides the value. Body-frame vectors are relative to the robot's CoM.";
+  t.Custom(
+       "preset", JoinNames(RobotPresetNames(), " | "), "", "the robot to start from",
+       [](const At& a, RobotEntry& e) {
+         e.preset = OneOf(RobotPresetNames(), "preset").read(a);
+         std::string error;
+         const auto preset = LoadRobotPreset(e.preset, &error);
+         if (!preset) a.Fail("cannot load preset " + Quote(e.preset) + ": " + error);
+         e.robot = *preset;
+       },
+       [](const RobotEntry& e) { return e.preset.empty() ? Json(Json::value_t::discarded) : Json(e.preset); })
+      .Default("none");
+  t.Field("name", kString, AT(robot.name), "", "in messages and the run's files").Default("`robot<i>`");
+  t.Field("handle", kVec3, AT(handle.p_B0), "m", "where the hand holds the payload, payload frame")
+      .Required("every robot needs its handle: [x, y, z] in the payload frame");
+  auto read_quaternion = [](const At& a) {
+    const auto v = ParseNumbers(a, 4);
+    const Quat q(v[0], v[1], v[2], v[3]);
+    if (std::abs(q.norm() - 1.0) > 1e-6) a.Fail("must be a unit quaternion [w, x, y, z]");
+    return q;
+  };
+  auto write_quaternion = [](const Quat& q) { return Json::array({q.w(), q.x(), q.y(), q.z()}); };
+  t.Field("handle_orientation", Codec<Quat>{"[w, x, y, z], unit norm", read_quaternion, write_quaternion},
+          AT(handle.q_B0), "", "the hand's orientation in the payload frame");
+  t.Field("mass", kPositive, AT(robot.mass), "kg", "m^i");
+  t.Field("inertia", kInertia, AT(robot.inertia), "kg m²", "I^i, body frame, about the CoM");
+  const auto hips = Each<kNumFeet>(kVec3, "[[x, y, z] x 4] (LF, RF, LH, RH)",
+                                   "expected 4 hips (LF, RF, LH, RH) of [x, y, z], got ");
+  t.Field("hips", hips, AT(robot.hip_B), "m", "body frame");
+  t.Field("leg_reach", kPositive, AT(robot.leg_reach), "m", "hip-to-foot limit l_f of (8a)");
+  t.Field("shoulder", kVec3, AT(robot.shoulder_B), "m", "arm base, body frame");
+  t.Field("arm_reach", kPositive, AT(robot.arm_reach), "m", "shoulder-to-hand limit l_h of (8b)");
+  t.Field("hand_offset", kVec3, AT(robot.hand_offset_B), "m", "default hand position, body frame");
+  t.Field("nominal_height", kPositive, AT(robot.nominal_height), "m", "CoM height at nominal stance");
+  t.Field("hip_offset", kNonNegative, AT(robot.hip_offset), "m", "lateral hip-to-thigh (drawing only)");
+  t.Field("thigh_length", kPositive, AT(robot.thigh_length), "m", "drawing only");
+  t.Field("calf_length", kPositive, AT(robot.calf_length), "m", "drawing only");
+  t.Field("body_size", kPositiveVec3, AT(robot.body_size), "m", "trunk box (drawing only)");
+  t.Custom(
+       "gait", "name | map | list of maps", "", "see below",
+       [](const At& a, RobotEntry& e) { e.gaits = ReadGaits(a); },
+       [](const RobotEntry& e) { return Of<FillGait>().WriteList(e.gaits); })
+      .Default("`" + Gait::Stand().name + "`")
+      .Sub([](const std::string& p, int level, Doc& d) { Of<FillGait>().Document(p + "[]", "", level, d); });
+  t.Field("phase_shift", kNumber, AT(phase_shift), "cycles", "added to every gait's phase");
+  t.after = [](const At& a, RobotEntry& e) {
+    const RobotDescription& r = e.robot;
+    if (const double reach = (r.hand_offset_B - r.shoulder_B).norm(); reach > r.arm_reach) {
+      std::ostringstream os;
+      os << "puts the hand " << reach << " m from the shoulder, beyond arm_reach " << r.arm_reach << " m";
+      a["hand_offset"].Fail(os.str());
+    }
+    OrFail(a["gait"], [&] {
+      e.schedule = GaitSchedule(e.gaits.empty() ? Gait::Stand() : e.gaits[0].gait, e.phase_shift);
+      for (size_t i = 1; i < e.gaits.size(); ++i) e.schedule.ChangeGait(e.gaits[i].at, e.gaits[i].gait);
+    });
+  };
+}
+
+void ReadRobots(const At& a, Scenario& s) {
+  a.ExpectList();
+  if (a.size() == 0) a.Fail("a scenario needs at least one robot");
+  SimulationConfig& c = s.config;
+  for (size_t i = 0; i < a.size(); ++i) {
+    RobotEntry e = ReadSpec<FillRobot>(a[i]);
+    if (e.preset.empty() && !a[i]["name"]) e.robot.name = "robot" + std::to_string(i + 1);
+    c.team.robots.push_back(std::move(e.robot));
+    c.team.payload.handles.push_back(e.handle);
+    c.gaits.push_back(std::move(e.schedule));
+    s.presets.push_back(e.preset);
+  }
+  if (auto e = ValidateTeam(c.team); !e.empty()) a.Fail(e);
+}
+
+Json WriteRobots(const Scenario& s) {
+  std::vector<RobotEntry> robots(s.config.team.robots.size());
+  for (size_t i = 0; i < robots.size(); ++i) {
+    RobotEntry& e = robots[i];
+    e.preset = i < s.presets.size() ? s.presets[i] : "";
+    e.robot = s.config.team.robots[i];
+    e.handle = s.config.team.payload.handles[i];
+    for (const GaitSegment& g : s.config.gaits[i].segments()) e.gaits.push_back({g.start_time, g.gait});
+    e.phase_shift = s.config.gaits[i].phase_shift();
+  }
+  return Of<FillRobot>().WriteList(robots);
+}
+
+struct FlatSpec {
+  double height = 0.0;
+};
+struct RampSpec {
+  double H = 1.6, kappa = 0.8, x_g = 0.0, base = 0.0;  // Table I
+};
+struct HeightFieldSpec {
+  Vec2 origin = Vec2::Zero();
+  double spacing = 0.0;
+  long nx = 0, ny = 0;
+  std::vector<double> heights;
+};
+
+// A terrain kind's table starts with its `kind` (read by ReadTerrain).
+template <class T>
+void TerrainKind(Table<T>& t, const char* kind, const char* note) {
+  t.note = note;
+  t.Custom(
+       "kind", kind, "", "", [](const At&, T&) {}, [kind](const T&) { return Json(kind); })
+      .Default(Terrain{}.height->Kind() == kind ? "`" + std::string(kind) + "`" : "");
+}
+
+void FillFlat(Table<FlatSpec>& t) {
+  TerrainKind(t, "flat", "Level ground.");
+  t.Field("height", kNumber, AT(height), "m", "ground height");
+}
+
+void FillRamp(Table<RampSpec>& t) {
+  TerrainKind(t, "ramp", "The logistic ramp (17): base + H / (1 + exp(-kappa (x - x_g))).");
+  t.Field("H", kPositive, AT(H), "m", "height of the top plateau above the base");
+  t.Field("kappa", kNumber, AT(kappa), "1/m", "steepness");
+  t.Field("x_g", kNumber, AT(x_g), "m", "centre").Required("a ramp needs its centre x_g");
+  t.Field("base", kNumber, AT(base), "m", "height before the ramp");
+}
+
+void FillHeightField(Table<HeightFieldSpec>& t) {
+  TerrainKind(t, "heightfield", "Heights sampled on a regular grid, interpolated between the samples.");
+  const std::string needs = "a height field needs origin, spacing, nx, ny and heights";
+  t.Field("origin", kVec2, AT(origin), "m", "position of the first sample").Required(needs);
+  t.Field("spacing", kPositive, AT(spacing), "m", "between samples").Required(needs);
+  t.Field("nx", Int<long>(2), AT(nx), "", "samples along x").Required(needs);
+  t.Field("ny", Int<long>(2), AT(ny), "", "samples along y").Required(needs);
+  t.Custom(
+       "heights", "[nx * ny] | [[nx] x ny]", "m", "row by row, x fastest",
+       [](const At& a, HeightFieldSpec& f) {
+         a.ExpectList();
+         if (a.size() == 0 || !a.node[0].IsSequence()) {
+           f.heights = ParseNumbers(a, Z(f.nx * f.ny));
+           return;
+         }
+         if (static_cast<long>(a.size()) != f.ny) a.Fail("needs ny = " + std::to_string(f.ny) + " rows");
+         for (size_t r = 0; r < a.size(); ++r) {
+           const auto row = ParseNumbers(a[r], Z(f.nx));
+           f.heights.insert(f.heights.end(), row.begin(), row.end());
+         }
+       },
+       [](const HeightFieldSpec& f) { return Json(f.heights); })
+      .Required(needs);
+}
+
+std::shared_ptr<const HeightMap> ReadTerrain(const At& a) {
+  a.ExpectMap();
+  const std::string kind = a["kind"] ? kString.read(a["kind"]) : Terrain{}.height->Kind();
+  try {
+    if (kind == "flat") return std::make_shared<FlatTerrain>(ReadSpec<FillFlat>(a).height);
     if (kind == "ramp") {
-      in.CheckKeys(n, p, {"kind", "H", "kappa", "x_g", "base"});
-      double H = 1.6, kappa = 0.8, x_g = 0.0, base = 0.0;  // Table I
-      if (const YAML::Node x = n["H"]) H = in.Positive(x, p + ".H");
-      if (const YAML::Node x = n["kappa"]) kappa = in.Number(x, p + ".kappa");
-      if (const YAML::Node x = n["x_g"]) {
-        x_g = in.Number(x, p + ".x_g");
-      } else {
-        in.Fail(n, p + ".x_g", "a ramp needs its centre x_g");
-      }
-      if (const YAML::Node x = n["base"]) base = in.Number(x, p + ".base");
-      return std::make_shared<RampTerrain>(H, kappa, x_g, base);
+      const RampSpec s = ReadSpec<FillRamp>(a);
+      return std::make_shared<RampTerrain>(s.H, s.kappa, s.x_g, s.base);
     }
     if (kind == "heightfield") {
-      in.CheckKeys(n, p, {"kind", "origin", "spacing", "nx", "ny", "heights"});
-      for (const char* req : {"origin", "spacing", "nx", "ny", "heights"}) {
-        if (!n[req]) in.Fail(n, Join(p, req), "a height field needs origin, spacing, nx, ny and heights");
-      }
-      const Vec2 origin = in.Vector2(n["origin"], p + ".origin");
-      const double spacing = in.Positive(n["spacing"], p + ".spacing");
-      const long nx = in.Integer(n["nx"], p + ".nx", 2);
-      const long ny = in.Integer(n["ny"], p + ".ny", 2);
-      const YAML::Node h = n["heights"];
-      in.ExpectSequence(h, p + ".heights");
-      std::vector<double> heights;
-      if (h.size() > 0 && h[0].IsSequence()) {
-        if (static_cast<long>(h.size()) != ny) in.Fail(h, p + ".heights", "needs ny = " + std::to_string(ny) + " rows");
-        for (size_t r = 0; r < h.size(); ++r) {
-          const auto row = in.Numbers(h[r], Index(p + ".heights", r), Z(static_cast<int>(nx)));
-          heights.insert(heights.end(), row.begin(), row.end());
-        }
-      } else {
-        heights = in.Numbers(h, p + ".heights", Z(static_cast<int>(nx * ny)));
-      }
-      return std::make_shared<HeightFieldTerrain>(origin, spacing, static_cast<int>(nx), static_cast<int>(ny),
-                                                  std::move(heights));
+      HeightFieldSpec s = ReadSpec<FillHeightField>(a);
+      return std::make_shared<HeightFieldTerrain>(s.origin, s.spacing, static_cast<int>(s.nx),
+                                                  static_cast<int>(s.ny), std::move(s.heights));
     }
   } catch (const std::invalid_argument& e) {
-    in.Fail(n, p, e.what());
+    a.Fail(e.what());
   }
-  in.Fail(n["kind"], p + ".kind", "unknown terrain " + Quote(kind) + " (known: flat, ramp, heightfield)");
+  a["kind"].Fail("unknown terrain " + Quote(kind) + " (known: flat, ramp, heightfield)");
 }
+
+Json WriteTerrain(const HeightMap& h) {
+  if (const auto* f = dynamic_cast<const FlatTerrain*>(&h)) return Of<FillFlat>().Write({f->height()});
+  if (const auto* r = dynamic_cast<const RampTerrain*>(&h)) {
+    return Of<FillRamp>().Write({r->H(), r->kappa(), r->x_g(), r->base()});
+  }
+  const auto& f = dynamic_cast<const HeightFieldTerrain&>(h);
+  return Of<FillHeightField>().Write({f.origin(), f.spacing(), f.nx(), f.ny(), f.heights()});
+}
+
+void FillDitch(Table<Ditch>& t) {
+  t.note = "A ditch (11): the strip of the given width around the line a x + b y + c = 0.";
+  t.Custom("x", kNumber.type, "m", "a ditch along the y axis at this x, instead of a, b, c",
+           [](const At& a, Ditch& d) {
+             d = Ditch{1.0, 0.0, -kNumber.read(a), d.width};
+           });
+  t.Field("a", kNumber, AT(a), "", "line coefficient").Default("");
+  t.Field("b", kNumber, AT(b), "", "line coefficient").Default("");
+  t.Field("c", kNumber, AT(c), "m", "line coefficient").Default("");
+  t.Field("width", kPositive, AT(width), "m", "d_j").Required("every ditch needs a width");
+  t.before = [](const At& a, Ditch&) {
+    if (a["x"] && (a["a"] || a["b"] || a["c"])) {
+      a["x"].Fail("give either x (a ditch along y) or a, b, c, not both");
+    }
+    if (!a["x"] && (!a["a"] || !a["b"] || !a["c"])) a.Fail("needs x, or all of a, b, c");
+  };
+  t.after = [](const At& a, Ditch& d) { OrFail(a, [&] { d.Validate(); }); };
+}
+
+struct RandomDitches {
+  long count = 0;
+  double max_width = 0.0;
+  std::optional<double> min_width;
+  Vec2 x_range = Vec2::Zero();
+  double min_gap = 0.3;
+  std::uint64_t seed = 0;
+  std::vector<Ditch> ditches;  ///< the result
+};
 
 // Uniform in [0, 1) from the standard-specified mt19937_64 sequence (std::uniform_real_distribution
 // differs between standard libraries).
 double Uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
 
-std::vector<Ditch> RandomDitches(const Reader& in, const YAML::Node& n, const std::string& p) {
-  in.CheckKeys(n, p, {"count", "max_width", "min_width", "x_range", "min_gap", "seed"});
-  for (const char* req : {"count", "max_width", "x_range"}) {
-    if (!n[req]) in.Fail(n, Join(p, req), "random ditches need count, max_width and x_range");
-  }
-  const long count = in.Integer(n["count"], p + ".count", 1);
-  const double max_width = in.Positive(n["max_width"], p + ".max_width");
-  double min_width = 0.5 * max_width;
-  if (const YAML::Node x = n["min_width"]) min_width = in.Positive(x, p + ".min_width");
-  if (min_width > max_width) in.Fail(n["min_width"], p + ".min_width", "must not exceed max_width");
-  const Vec2 range = in.Vector2(n["x_range"], p + ".x_range");
-  if (!(range[1] > range[0])) in.Fail(n["x_range"], p + ".x_range", "needs lo < hi");
-  double min_gap = 0.3;
-  if (const YAML::Node x = n["min_gap"]) min_gap = in.NonNegative(x, p + ".min_gap");
-  std::uint64_t seed = 0;
-  if (const YAML::Node x = n["seed"]) seed = static_cast<std::uint64_t>(in.Integer(x, p + ".seed", 0));
-
-  std::mt19937_64 rng(seed);
-  std::vector<double> widths(Z(static_cast<int>(count)));
-  double total = 0.0;
-  for (double& w : widths) {
-    w = min_width + (max_width - min_width) * Uniform(rng);
-    total += w;
-  }
-  const double free = (range[1] - range[0]) - total - static_cast<double>(count - 1) * min_gap;
-  if (free < 0.0) {
-    std::ostringstream os;
-    os << "is too short for " << count << " ditches with min_gap " << min_gap << " (needs at least "
-       << (range[1] - range[0]) - free << " m)";
-    in.Fail(n["x_range"], p + ".x_range", os.str());
-  }
-  // Slack before, between and after the ditches: uniform on the simplex (normalized exponentials).
-  std::vector<double> slack(widths.size() + 1);
-  double slack_sum = 0.0;
-  for (double& s : slack) {
-    s = -std::log(1.0 - Uniform(rng));
-    slack_sum += s;
-  }
-  std::vector<Ditch> ditches;
-  double x = range[0];
-  for (size_t j = 0; j < widths.size(); ++j) {
-    x += slack[j] / slack_sum * free + (j > 0 ? min_gap : 0.0);
-    Ditch d;
-    d.a = 1.0;
-    d.b = 0.0;
-    d.c = -(x + 0.5 * widths[j]);  // along the y axis, centred at x + w/2
-    d.width = widths[j];
-    ditches.push_back(d);
-    x += widths[j];
-  }
-  return ditches;
-}
-
-std::vector<Ditch> ReadDitches(const Reader& in, const YAML::Node& n) {
-  const std::string p = "ditches";
-  if (n.IsMap()) {
-    in.CheckKeys(n, p, {"random"});
-    if (!n["random"]) in.Fail(n, p, "expected a list of ditches or {random: {...}}");
-    return RandomDitches(in, n["random"], p + ".random");
-  }
-  in.ExpectSequence(n, p);
-  std::vector<Ditch> ditches;
-  for (size_t i = 0; i < n.size(); ++i) {
-    const YAML::Node d = n[i];
-    const std::string q = Index(p, i);
-    in.CheckKeys(d, q, {"x", "a", "b", "c", "width"});
-    Ditch ditch;
-    if (!d["width"]) in.Fail(d, q + ".width", "every ditch needs a width");
-    ditch.width = in.Positive(d["width"], q + ".width");
-    if (const YAML::Node x = d["x"]) {
-      if (d["a"] || d["b"] || d["c"]) in.Fail(x, q + ".x", "give either x (a ditch along y) or a, b, c, not both");
-      ditch.a = 1.0;
-      ditch.b = 0.0;
-      ditch.c = -in.Number(x, q + ".x");
-    } else {
-      if (!d["a"] || !d["b"] || !d["c"]) in.Fail(d, q, "needs x, or all of a, b, c");
-      ditch.a = in.Number(d["a"], q + ".a");
-      ditch.b = in.Number(d["b"], q + ".b");
-      ditch.c = in.Number(d["c"], q + ".c");
+void FillRandomDitches(Table<RandomDitches>& t) {
+  t.note =
+      "Ditches along the y axis with random widths, spread uniformly at random over x_range, reproducible "
+      "from the seed; config.json holds the resulting list.";
+  const std::string needs = "random ditches need count, max_width and x_range";
+  t.Field("count", Int<long>(1), AT(count), "", "how many").Required(needs);
+  t.Field("max_width", kPositive, AT(max_width), "m", "the widest").Required(needs);
+  t.Custom("min_width", kPositive.type, "m", "the narrowest, at most max_width",
+           [](const At& a, RandomDitches& r) { r.min_width = kPositive.read(a); })
+      .Default("max_width / 2");
+  t.Field("x_range", kInterval, AT(x_range), "m", "where the ditches lie").Required(needs);
+  t.Field("min_gap", kNonNegative, AT(min_gap), "m", "between neighbours");
+  t.Field("seed", Int<std::uint64_t>(0), AT(seed), "", "of the mt19937_64 generator");
+  t.after = [](const At& a, RandomDitches& r) {
+    const double min_width = r.min_width.value_or(0.5 * r.max_width);
+    if (min_width > r.max_width) a["min_width"].Fail("must not exceed max_width");
+    const Vec2& range = r.x_range;
+    std::mt19937_64 rng(r.seed);
+    std::vector<double> widths(Z(r.count));
+    double total = 0.0;
+    for (double& w : widths) total += (w = min_width + (r.max_width - min_width) * Uniform(rng));
+    const double free = (range[1] - range[0]) - total - static_cast<double>(r.count - 1) * r.min_gap;
+    if (free < 0.0) {
+      std::ostringstream os;
+      os << "is too short for " << r.count << " ditches with min_gap " << r.min_gap << " (needs at least "
+         << (range[1] - range[0]) - free << " m)";
+      a["x_range"].Fail(os.str());
     }
-    try {
-      ditch.Validate();
-    } catch (const std::invalid_argument& e) {
-      in.Fail(d, q, e.what());
+    // Slack before, between and after the ditches: uniform on the simplex (normalized exponentials).
+    std::vector<double> slack(widths.size() + 1);
+    double slack_sum = 0.0;
+    for (double& s : slack) slack_sum += (s = -std::log(1.0 - Uniform(rng)));
+    double x = range[0];
+    for (size_t j = 0; j < widths.size(); ++j) {
+      x += slack[j] / slack_sum * free + (j > 0 ? r.min_gap : 0.0);
+      r.ditches.push_back(Ditch{1.0, 0.0, -(x + 0.5 * widths[j]), widths[j]});  // along y, centred at x + w/2
+      x += widths[j];
     }
-    ditches.push_back(ditch);
-  }
-  return ditches;
-}
-
-std::vector<ConvexRegion> ReadRegions(const Reader& in, const YAML::Node& n) {
-  const std::string p = "regions";
-  in.ExpectSequence(n, p);
-  std::vector<ConvexRegion> regions;
-  for (size_t i = 0; i < n.size(); ++i) {
-    const YAML::Node r = n[i];
-    const std::string q = Index(p, i);
-    in.CheckKeys(r, q, {"faces", "x", "y"});
-    ConvexRegion region;
-    if (const YAML::Node faces = r["faces"]) {
-      if (r["x"] || r["y"]) in.Fail(faces, q + ".faces", "give either faces or x and y bounds, not both");
-      in.ExpectSequence(faces, q + ".faces");
-      for (size_t j = 0; j < faces.size(); ++j) {
-        const std::string fq = Index(q + ".faces", j);
-        in.CheckKeys(faces[j], fq, {"a", "b"});
-        if (!faces[j]["a"] || !faces[j]["b"]) in.Fail(faces[j], fq, "a face needs a and b (a . p + b <= 0)");
-        region.faces.push_back(HalfSpace{in.Vector3(faces[j]["a"], fq + ".a"), in.Number(faces[j]["b"], fq + ".b")});
-      }
-    } else {
-      if (!r["x"] || !r["y"]) in.Fail(r, q, "needs faces, or x: [lo, hi] and y: [lo, hi]");
-      const Vec2 x = in.Vector2(r["x"], q + ".x");
-      const Vec2 y = in.Vector2(r["y"], q + ".y");
-      if (!(x[1] > x[0])) in.Fail(r["x"], q + ".x", "needs lo < hi");
-      if (!(y[1] > y[0])) in.Fail(r["y"], q + ".y", "needs lo < hi");
-      region.faces = {HalfSpace{-Vec3::UnitX(), x[0]}, HalfSpace{Vec3::UnitX(), -x[1]},
-                      HalfSpace{-Vec3::UnitY(), y[0]}, HalfSpace{Vec3::UnitY(), -y[1]}};
-    }
-    try {
-      region.Validate();
-    } catch (const std::invalid_argument& e) {
-      in.Fail(r, q, e.what());
-    }
-    regions.push_back(std::move(region));
-  }
-  return regions;
-}
-
-// One gait: a name, or {gait: name, period, duty, phase_offset} (`at` read by the caller).
-Gait ReadGait(const Reader& in, const YAML::Node& n, const std::string& p) {
-  auto by_name = [&](const YAML::Node& node, const std::string& key) {
-    const std::string name = in.String(node, key);
-    auto g = Gait::FromName(name);
-    if (!g) in.Fail(node, key, "unknown gait " + Quote(name) + " (known: " + JoinNames(Gait::BuiltinNames()) + ")");
-    return *g;
   };
-  if (n.IsScalar()) return by_name(n, p);
-  in.CheckKeys(n, p, {"at", "gait", "period", "duty", "phase_offset"});
-  if (!n["gait"]) in.Fail(n, p + ".gait", "needs the gait's name");
-  Gait g = by_name(n["gait"], p + ".gait");
-  if (const YAML::Node x = n["period"]) g.period = in.Positive(x, p + ".period");
-  if (const YAML::Node x = n["duty"]) {
-    g.duty_factor = in.Positive(x, p + ".duty");
-    if (g.duty_factor > 1.0) in.Fail(x, p + ".duty", "must be at most 1");
-  }
-  if (const YAML::Node x = n["phase_offset"]) {
-    const auto v = in.Numbers(x, p + ".phase_offset", kNumFeet);
-    for (int f = 0; f < kNumFeet; ++f) {
-      if (!(v[Z(f)] >= 0.0 && v[Z(f)] < 1.0)) in.Fail(x[Z(f)], Index(p + ".phase_offset", Z(f)), "must be in [0, 1)");
-      g.phase_offset[Z(f)] = v[Z(f)];
-    }
-  }
-  if (auto e = g.Validate(); !e.empty()) in.Fail(n, p, e);
-  return g;
 }
 
-GaitSchedule ReadGaitSchedule(const Reader& in, const YAML::Node& n, const std::string& p, double phase_shift) {
-  try {
-    if (!n.IsSequence()) {
-      if (n.IsMap() && n["at"] && in.NonNegative(n["at"], p + ".at") != 0.0) {
-        in.Fail(n["at"], p + ".at", "a single gait starts at 0; give a list of gaits to change gait later");
-      }
-      return GaitSchedule(ReadGait(in, n, p), phase_shift);
-    }
-    if (n.size() == 0) in.Fail(n, p, "needs at least one gait");
-    GaitSchedule schedule;
-    double last = 0.0;
-    for (size_t i = 0; i < n.size(); ++i) {
-      const std::string q = Index(p, i);
-      const YAML::Node seg = n[i];
-      double at = 0.0;
-      if (seg.IsMap() && seg["at"]) {
-        at = in.NonNegative(seg["at"], q + ".at");
-      } else if (i > 0) {
-        in.Fail(seg, q + ".at", "every gait after the first needs its start time `at`");
-      }
-      const Gait g = ReadGait(in, seg, q);
-      if (i == 0) {
-        if (at != 0.0) in.Fail(seg["at"], q + ".at", "the first gait must start at 0");
-        schedule = GaitSchedule(g, phase_shift);
-      } else {
-        if (!(at > last)) in.Fail(seg["at"], q + ".at", "gait changes must be in increasing time order");
-        schedule.ChangeGait(at, g);
-      }
-      last = at;
-    }
-    return schedule;
-  } catch (const std::invalid_argument& e) {
-    in.Fail(n, p, e.what());
-  }
+void FillFace(Table<HalfSpace>& t) {
+  const std::string needs = "a face needs a and b (a . p + b <= 0)";
+  t.Field("a", kVec3, AT(a), "", "outward normal").Required(needs);
+  t.Field("b", kNumber, AT(b), "m", "offset").Required(needs);
 }
 
-struct RobotEntry {
-  RobotDescription robot;
-  HandAttachment handle;
-  GaitSchedule gait;
-  std::string preset;
-};
-
-RobotEntry ReadRobot(const Reader& in, const YAML::Node& n, size_t index) {
-  const std::string p = Index("robots", index);
-  in.CheckKeys(n, p, {"preset", "name", "handle", "handle_orientation", "mass", "inertia", "hips", "leg_reach",
-                      "shoulder", "arm_reach", "hand_offset", "nominal_height", "hip_offset", "thigh_length",
-                      "calf_length", "body_size", "gait", "phase_shift"});
-  RobotEntry e;
-  RobotDescription& r = e.robot;
-  r.name = "robot" + std::to_string(index + 1);
-  if (const YAML::Node x = n["preset"]) {
-    e.preset = in.String(x, p + ".preset");
-    const auto names = RobotPresetNames();
-    if (std::find(names.begin(), names.end(), e.preset) == names.end()) {
-      in.Fail(x, p + ".preset", "unknown preset " + Quote(e.preset) + " (known: " + JoinNames(names) + ")");
-    }
-    std::string error;
-    const auto preset = LoadRobotPreset(e.preset, &error);
-    if (!preset) in.Fail(x, p + ".preset", "cannot load preset " + Quote(e.preset) + ": " + error);
-    r = *preset;
+void FillRegion(Table<ConvexRegion>& t) {
+  t.note = "A convex region {p : a . p + b <= 0 for every face}, or a box given by x and y bounds.";
+  t.List("faces", Of<FillFace>(), AT(faces), "the half-spaces");
+  for (const char* axis : {"x", "y"}) {
+    t.Custom(axis, kInterval.type, "m", "bounds, instead of faces", [axis](const At& a, ConvexRegion& r) {
+      const Vec2 v = kInterval.read(a);
+      const Vec3 e = axis == std::string("x") ? Vec3::UnitX() : Vec3::UnitY();
+      r.faces.push_back(HalfSpace{-e, v[0]});
+      r.faces.push_back(HalfSpace{e, -v[1]});
+    });
   }
-  if (const YAML::Node x = n["name"]) r.name = in.String(x, p + ".name");
-  if (const YAML::Node x = n["mass"]) r.mass = in.Positive(x, p + ".mass");
-  if (const YAML::Node x = n["inertia"]) r.inertia = in.Inertia(x, p + ".inertia");
-  if (const YAML::Node x = n["hips"]) {
-    if (!x.IsSequence() || x.size() != kNumFeet) in.Fail(x, p + ".hips", "expected 4 hips (LF, RF, LH, RH) of [x, y, z]");
-    for (int f = 0; f < kNumFeet; ++f) r.hip_B[Z(f)] = in.Vector3(x[Z(f)], Index(p + ".hips", Z(f)));
-  }
-  if (const YAML::Node x = n["leg_reach"]) r.leg_reach = in.Positive(x, p + ".leg_reach");
-  if (const YAML::Node x = n["shoulder"]) r.shoulder_B = in.Vector3(x, p + ".shoulder");
-  if (const YAML::Node x = n["arm_reach"]) r.arm_reach = in.Positive(x, p + ".arm_reach");
-  if (const YAML::Node x = n["hand_offset"]) r.hand_offset_B = in.Vector3(x, p + ".hand_offset");
-  if (const YAML::Node x = n["nominal_height"]) r.nominal_height = in.Positive(x, p + ".nominal_height");
-  if (const YAML::Node x = n["hip_offset"]) r.hip_offset = in.NonNegative(x, p + ".hip_offset");
-  if (const YAML::Node x = n["thigh_length"]) r.thigh_length = in.Positive(x, p + ".thigh_length");
-  if (const YAML::Node x = n["calf_length"]) r.calf_length = in.Positive(x, p + ".calf_length");
-  if (const YAML::Node x = n["body_size"]) {
-    r.body_size = in.Vector3(x, p + ".body_size");
-    if (!(r.body_size.array() > 0.0).all()) in.Fail(x, p + ".body_size", "every entry must be positive");
-  }
-  const double reach = (r.hand_offset_B - r.shoulder_B).norm();
-  if (reach > r.arm_reach) {
-    std::ostringstream os;
-    os << "puts the hand " << reach << " m from the shoulder, beyond arm_reach " << r.arm_reach << " m";
-    const YAML::Node at = n["hand_offset"] ? n["hand_offset"] : n;
-    in.Fail(at, p + ".hand_offset", os.str());
-  }
-  if (!n["handle"]) in.Fail(n, p + ".handle", "every robot needs its handle: [x, y, z] in the payload frame");
-  e.handle.p_B0 = in.Vector3(n["handle"], p + ".handle");
-  if (const YAML::Node x = n["handle_orientation"]) {
-    const auto v = in.Numbers(x, p + ".handle_orientation", 4);
-    e.handle.q_B0 = Quat(v[0], v[1], v[2], v[3]);
-    if (std::abs(e.handle.q_B0.norm() - 1.0) > 1e-6) {
-      in.Fail(x, p + ".handle_orientation", "must be a unit quaternion [w, x, y, z]");
-    }
-  }
-  double phase_shift = 0.0;
-  if (const YAML::Node x = n["phase_shift"]) phase_shift = in.Number(x, p + ".phase_shift");
-  if (const YAML::Node x = n["gait"]) {
-    e.gait = ReadGaitSchedule(in, x, p + ".gait", phase_shift);
-  } else {
-    e.gait = GaitSchedule(Gait::Stand(), phase_shift);
-  }
-  return e;
+  t.before = [](const At& a, ConvexRegion&) {
+    if (a["faces"] && (a["x"] || a["y"])) a["faces"].Fail("give either faces or x and y bounds, not both");
+    if (!a["faces"] && (!a["x"] || !a["y"])) a.Fail("needs faces, or x: [lo, hi] and y: [lo, hi]");
+  };
+  t.after = [](const At& a, ConvexRegion& r) { OrFail(a, [&] { r.Validate(); }); };
 }
 
-int ReadBody(const Reader& in, const YAML::Node& n, const std::string& key, int num_robots) {
-  const std::string name = in.String(n, key);
+void FillCommand(Table<CommandSegment>& t) {
+  t.note = "Payload velocity commands in its heading (yaw) frame, each until the next one starts.";
+  t.Field("at", kNonNegative, AT(start_time), "s", "start time, in time order");
+  t.Field("vx", kNumber, AT(command.vx), "m/s", "forward");
+  t.Field("vy", kNumber, AT(command.vy), "m/s", "left");
+  t.Field("yaw_rate", kNumber, AT(command.yaw_rate), "rad/s", "turn rate");
+}
+
+// "payload" (0) or "robot<i>" (i) of the robots read so far.
+int ParseBody(const At& a) {
+  const std::string name = kString.read(a);
+  const int robots = a.in->scenario->config.team.num_robots();
   if (name == "payload") return 0;
-  if (name.rfind("robot", 0) == 0) {
-    int i = 0;
-    const char* first = name.data() + 5;
-    const char* last = name.data() + name.size();
-    const auto [ptr, ec] = std::from_chars(first, last, i);
-    if (ec == std::errc() && ptr == last && first != last && i >= 1 && i <= num_robots) return i;
+  int i = 0;
+  const char* last = name.data() + name.size();
+  if (name.size() > 5 && name.rfind("robot", 0) == 0) {
+    const auto [ptr, ec] = std::from_chars(name.data() + 5, last, i);
+    if (ec == std::errc() && ptr == last && i >= 1 && i <= robots) return i;
   }
-  in.Fail(n, key,
-          "unknown body " + Quote(name) + " (known: payload, robot1 .. robot" + std::to_string(num_robots) + ")");
+  a.Fail("unknown body " + Quote(name) + " (known: payload, robot1 .. robot" + std::to_string(robots) + ")");
 }
 
-Scenario ReadScenario(const Reader& in, const YAML::Node& root, const std::string& default_name) {
-  in.CheckKeys(root, "", {"name", "description", "duration", "plant_rate", "velocity_error_from", "gravity", "mpc",
-                          "plant", "failures", "payload", "robots", "terrain", "ditches", "regions", "commands",
-                          "disturbances", "mismatch"});
-  Scenario s;
-  SimulationConfig& c = s.config;
-  s.name = default_name;
-  if (const YAML::Node x = root["name"]) s.name = in.String(x, "name");
-  if (s.name.empty() || s.name.find_first_of("/\\") != std::string::npos) {
-    in.Fail(root["name"], "name", "must be a non-empty name without slashes");
-  }
-  if (const YAML::Node x = root["description"]) s.description = in.String(x, "description");
-  if (const YAML::Node x = root["duration"]) c.duration = in.Positive(x, "duration");
-  if (const YAML::Node x = root["plant_rate"]) c.plant.rate = in.Positive(x, "plant_rate");
-  if (const YAML::Node x = root["velocity_error_from"]) c.velocity_error_from = in.NonNegative(x, "velocity_error_from");
-  if (const YAML::Node x = root["gravity"]) c.team.gravity = in.Vector3(x, "gravity");
-  if (const YAML::Node x = root["mpc"]) ReadMpc(in, x, c);
-  if (c.mpc_rate > c.plant.rate) {
-    in.Fail(root["mpc"]["rate"] ? root["mpc"]["rate"] : root, "mpc.rate", "must not exceed plant_rate");
-  }
-  c.plant.mu = c.mpc.ocp.mu;  // the same ground unless the plant says otherwise
-  if (const YAML::Node x = root["plant"]) {
-    in.CheckKeys(x, "plant", {"mu", "swing_clearance"});
-    if (const YAML::Node y = x["mu"]) c.plant.mu = in.NonNegative(y, "plant.mu");
-    if (const YAML::Node y = x["swing_clearance"]) c.plant.swing_clearance = in.NonNegative(y, "plant.swing_clearance");
-  }
-  if (const YAML::Node x = root["failures"]) ReadFailures(in, x, c.failures);
+void FillDisturbance(Table<Disturbance>& t) {
+  t.note = "External pushes on one body, constant over their duration.";
+  const std::string needs = "a disturbance needs body, at and duration";
+  const Codec<int> body{"payload | robot<i>", ParseBody, [](const int& b) { return Json(BodyName(b)); }};
+  t.Field("body", body, AT(body), "", "the body pushed").Required(needs);
+  t.Field("at", kNonNegative, AT(start_time), "s", "start time").Required(needs);
+  t.Field("duration", kNonNegative, AT(duration), "s", "how long").Required(needs);
+  t.Field("force", kVec3, AT(force_W), "N", "through the body's CoM, world frame");
+  t.Field("torque", kVec3, AT(torque_W), "N m", "about the CoM, world frame");
+}
 
-  if (const YAML::Node x = root["terrain"]) c.terrain.height = ReadTerrain(in, x);
-  if (const YAML::Node x = root["ditches"]) c.terrain.ditches = ReadDitches(in, x);
-  if (const YAML::Node x = root["regions"]) c.terrain.allowed_regions = ReadRegions(in, x);
+void FillMismatch(Table<SimulationConfig>& t) {
+  t.note = "The plant's payload where it differs from the controller's model.";
+  t.Custom(
+       "payload_mass", kPositive.type, "kg", "m^0 of the plant",
+       [](const At& a, SimulationConfig& c) { c.mismatch.payload_mass = kPositive.read(a); },
+       [](const SimulationConfig& c) { return Json(PlantTeam(c).payload.mass); })
+      .Default("`payload.mass`");
+  t.Custom(
+       "payload_inertia", kInertia.type, "kg m²", "I^0 of the plant, body frame",
+       [](const At& a, SimulationConfig& c) { c.mismatch.payload_inertia = kInertia.read(a); },
+       [](const SimulationConfig& c) { return ToJson(PlantTeam(c).payload.inertia); })
+      .Default("`payload.inertia`");
+}
 
-  // Payload.
-  PayloadDescription& pl = c.team.payload;
-  YAML::Node initial_position(YAML::NodeType::Undefined);
-  if (const YAML::Node x = root["payload"]) {
-    in.CheckKeys(x, "payload", {"mass", "inertia", "size", "initial_position", "initial_yaw"});
-    if (const YAML::Node y = x["mass"]) pl.mass = in.Positive(y, "payload.mass");
-    if (const YAML::Node y = x["inertia"]) pl.inertia = in.Inertia(y, "payload.inertia");
-    if (const YAML::Node y = x["size"]) {
-      pl.size = in.Vector3(y, "payload.size");
-      if (!(pl.size.array() > 0.0).all()) in.Fail(y, "payload.size", "every entry must be positive");
-    }
-    if (const YAML::Node y = x["initial_yaw"]) c.payload_initial_yaw = in.Number(y, "payload.initial_yaw");
-    initial_position = x["initial_position"];
+std::string ParseName(const At& a) {
+  std::string s = kString.read(a);
+  if (s.empty() || s.find_first_of("/\\") != std::string::npos) {
+    a.Fail("must be a non-empty name without slashes");
   }
-
-  // Robots.
-  const YAML::Node robots = root["robots"];
-  if (!robots) in.Fail(root, "robots", "a scenario needs at least one robot");
-  in.ExpectSequence(robots, "robots");
-  if (robots.size() == 0) in.Fail(robots, "robots", "a scenario needs at least one robot");
-  for (size_t i = 0; i < robots.size(); ++i) {
-    RobotEntry e = ReadRobot(in, robots[i], i);
-    c.team.robots.push_back(std::move(e.robot));
-    pl.handles.push_back(e.handle);
-    c.gaits.push_back(std::move(e.gait));
-    s.presets.push_back(e.preset);
-  }
-  const int R = c.team.num_robots();
-  if (auto e = ValidateTeam(c.team); !e.empty()) in.Fail(robots, "robots", e);
-
-  // Initial payload pose: given, or resting at the height the controller's reference would pick.
-  c.payload_initial_position = Vec3(0.0, 0.0, std::numeric_limits<double>::quiet_NaN());
-  if (initial_position.IsDefined()) {
-    if (initial_position.IsSequence() && initial_position.size() == 2) {
-      c.payload_initial_position.head<2>() = in.Vector2(initial_position, "payload.initial_position");
-    } else {
-      c.payload_initial_position = in.Vector3(initial_position, "payload.initial_position");
-    }
-  }
-  if (!std::isfinite(c.payload_initial_position.z())) {
-    PlanarPose pose;
-    pose.xy = c.payload_initial_position.head<2>();
-    pose.yaw = c.payload_initial_yaw;
-    c.payload_initial_position.z() = PayloadPoseOnTerrain(c.team, c.terrain, pose).p.z();
-  }
-
-  // Commands.
-  if (const YAML::Node x = root["commands"]) {
-    const bool single = x.IsMap();
-    if (!single) in.ExpectSequence(x, "commands");
-    const size_t count = single ? 1 : x.size();
-    for (size_t i = 0; i < count; ++i) {
-      const YAML::Node cmd = single ? x : x[i];
-      const std::string q = single ? std::string("commands") : Index("commands", i);
-      in.CheckKeys(cmd, q, {"at", "vx", "vy", "yaw_rate"});
-      CommandSegment seg;
-      if (const YAML::Node y = cmd["at"]) seg.start_time = in.NonNegative(y, q + ".at");
-      if (const YAML::Node y = cmd["vx"]) seg.command.vx = in.Number(y, q + ".vx");
-      if (const YAML::Node y = cmd["vy"]) seg.command.vy = in.Number(y, q + ".vy");
-      if (const YAML::Node y = cmd["yaw_rate"]) seg.command.yaw_rate = in.Number(y, q + ".yaw_rate");
-      if (!c.commands.empty() && seg.start_time < c.commands.back().start_time) {
-        in.Fail(cmd["at"] ? cmd["at"] : cmd, q + ".at", "commands must be in time order");
-      }
-      c.commands.push_back(seg);
-    }
-  }
-  if (c.commands.empty()) c.commands.push_back(CommandSegment{});
-
-  // Disturbances.
-  if (const YAML::Node x = root["disturbances"]) {
-    in.ExpectSequence(x, "disturbances");
-    for (size_t i = 0; i < x.size(); ++i) {
-      const std::string q = Index("disturbances", i);
-      const YAML::Node d = x[i];
-      in.CheckKeys(d, q, {"body", "at", "duration", "force", "torque"});
-      for (const char* req : {"body", "at", "duration"}) {
-        if (!d[req]) in.Fail(d, Join(q, req), "a disturbance needs body, at and duration");
-      }
-      Disturbance dist;
-      dist.body = ReadBody(in, d["body"], q + ".body", R);
-      dist.start_time = in.NonNegative(d["at"], q + ".at");
-      dist.duration = in.NonNegative(d["duration"], q + ".duration");
-      if (const YAML::Node y = d["force"]) dist.force_W = in.Vector3(y, q + ".force");
-      if (const YAML::Node y = d["torque"]) dist.torque_W = in.Vector3(y, q + ".torque");
-      c.disturbances.push_back(dist);
-    }
-  }
-
-  // Model mismatch: the plant's payload.
-  if (const YAML::Node x = root["mismatch"]) {
-    in.CheckKeys(x, "mismatch", {"payload_mass", "payload_inertia"});
-    if (const YAML::Node y = x["payload_mass"]) c.mismatch.payload_mass = in.Positive(y, "mismatch.payload_mass");
-    if (const YAML::Node y = x["payload_inertia"]) {
-      c.mismatch.payload_inertia = in.Inertia(y, "mismatch.payload_inertia");
-    }
-  }
-
-  if (auto e = c.Validate(); !e.empty()) in.Fail(root, "", e);
   return s;
 }
 
-// ---- config.json ----------------------------------------------------------------------------------
-
-using Json = nlohmann::ordered_json;
-
-Json ToJson(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
-Json ToJson(const Vec2& v) { return Json::array({v.x(), v.y()}); }
-Json ToJson(const Mat3& m) { return Json::array({ToJson(Vec3(m.row(0))), ToJson(Vec3(m.row(1))), ToJson(Vec3(m.row(2)))}); }
-
-Json GaitToJson(const GaitSchedule& schedule) {
-  Json list = Json::array();
-  for (const GaitSegment& seg : schedule.segments()) {
-    Json g;
-    g["at"] = seg.start_time;
-    g["gait"] = seg.gait.name;
-    g["period"] = seg.gait.period;
-    g["duty"] = seg.gait.duty_factor;
-    g["phase_offset"] = Json::array();
-    for (double o : seg.gait.phase_offset) g["phase_offset"].push_back(o);
-    list.push_back(g);
-  }
-  return list;
-}
-
-Json TerrainToJson(const HeightMap& h) {
-  Json t;
-  t["kind"] = h.Kind();
-  if (const auto* flat = dynamic_cast<const FlatTerrain*>(&h)) {
-    t["height"] = flat->height();
-  } else if (const auto* ramp = dynamic_cast<const RampTerrain*>(&h)) {
-    t["H"] = ramp->H();
-    t["kappa"] = ramp->kappa();
-    t["x_g"] = ramp->x_g();
-    t["base"] = ramp->base();
-  } else if (const auto* field = dynamic_cast<const HeightFieldTerrain*>(&h)) {
-    t["origin"] = ToJson(field->origin());
-    t["spacing"] = field->spacing();
-    t["nx"] = field->nx();
-    t["ny"] = field->ny();
-    t["heights"] = field->heights();
-  }
-  return t;
+void FillScenario(Table<Scenario>& t) {
+  t.Field("name", Codec<std::string>{"string without slashes", ParseName}, AT(name), "",
+          "names the run folder")
+      .Default("the file's stem");
+  t.Field("description", kString, AT(description), "", "for people");
+  t.Field("duration", kPositive, AT(config.duration), "s", "simulated time");
+  t.Field("plant_rate", kPositive, AT(config.plant.rate), "Hz", "integration rate of the plant");
+  t.Field("velocity_error_from", kNonNegative, AT(config.velocity_error_from), "s",
+          "time from which the payload velocity error is averaged");
+  t.Field("gravity", kVec3, AT(config.team.gravity), "m/s²", "world frame");
+  t.Map("mpc", Of<FillMpc>(), AT(config), "the controller");
+  t.Map("plant", Of<FillPlant>(), AT(config), "the simulated plant");
+  t.Map("failures", Of<FillFailures>(), AT(config.failures), "failure checks");
+  t.Map("payload", Of<FillPayload>(), AT(config), "the payload, as the controller knows it");
+  t.Custom("robots", "list of maps", "", "the team, robot 1 first", ReadRobots, WriteRobots)
+      .Required("a scenario needs at least one robot")
+      .Sub([](const std::string& p, int level, Doc& d) { Of<FillRobot>().Document(p + "[]", "", level, d); });
+  t.Custom(
+       "terrain", "map, by kind", "", "the ground: flat, ramp or heightfield",
+       [](const At& a, Scenario& s) { s.config.terrain.height = ReadTerrain(a); },
+       [](const Scenario& s) { return WriteTerrain(*s.config.terrain.height); })
+      .Sub([](const std::string& p, int level, Doc& d) {
+        Of<FillFlat>().Document(p, "`terrain` with kind: flat", level, d);
+        Of<FillRamp>().Document(p, "`terrain` with kind: ramp", level, d);
+        Of<FillHeightField>().Document(p, "`terrain` with kind: heightfield", level, d);
+      });
+  t.Custom(
+       "ditches", "list of maps | {random: map}", "", "no stance foot may be in a ditch (11)",
+       [](const At& a, Scenario& s) {
+         if (!a.node.IsMap()) {
+           s.config.terrain.ditches = Of<FillDitch>().ReadList(a);
+         } else {
+           a.CheckKeys({"random"});
+           if (!a["random"]) a.Fail("expected a list of ditches or {random: {...}}");
+           s.config.terrain.ditches = ReadSpec<FillRandomDitches>(a["random"]).ditches;
+         }
+       },
+       [](const Scenario& s) { return Of<FillDitch>().WriteList(s.config.terrain.ditches); })
+      .Sub([](const std::string& p, int level, Doc& d) {
+        Of<FillDitch>().Document(p + "[]", "", level, d);
+        Of<FillRandomDitches>().Document(p + ".random", "", level, d);
+      });
+  t.List("regions", Of<FillRegion>(), AT(config.terrain.allowed_regions),
+         "when given, every stance foot must be inside one of them");
+  t.List("commands", Of<FillCommand>(), AT(config.commands), "the payload's velocity over time", true)
+      .Default("`[{at: 0, vx: 0, vy: 0, yaw_rate: 0}]`");
+  t.List("disturbances", Of<FillDisturbance>(), AT(config.disturbances), "pushes");
+  t.Map("mismatch", Of<FillMismatch>(), AT(config), "the plant's payload");
+  t.after = [](const At& a, Scenario& s) {
+    SimulationConfig& c = s.config;
+    for (size_t i = 1; i < c.commands.size(); ++i) {
+      if (c.commands[i].start_time < c.commands[i - 1].start_time) {
+        a["commands"][i]["at"].Fail("commands must be in time order");
+      }
+    }
+    if (c.commands.empty()) c.commands.push_back(CommandSegment{});
+    if (!std::isfinite(c.payload_initial_position.z())) {  // resting at the height the controller would pick
+      PlanarPose pose;
+      pose.xy = c.payload_initial_position.head<2>();
+      pose.yaw = c.payload_initial_yaw;
+      c.payload_initial_position.z() = PayloadPoseOnTerrain(c.team, c.terrain, pose).p.z();
+    }
+    if (auto e = c.Validate(); !e.empty()) a.Fail(e);
+  };
 }
 
 }  // namespace
 
-ScenarioError::ScenarioError(std::string file, int line, int column, std::string key, const std::string& problem)
+ScenarioError::ScenarioError(std::string file, int line, int column, std::string key,
+                             const std::string& problem)
     : std::runtime_error(Where(file, line, column, key, problem)),
       file_(std::move(file)),
       line_(line),
@@ -847,25 +1135,29 @@ ScenarioError::ScenarioError(std::string file, int line, int column, std::string
       key_(std::move(key)) {}
 
 Scenario LoadScenarioText(const std::string& text, const std::string& source) {
-  const Reader in(source);
+  auto yaml_error = [&](const YAML::Exception& e, const std::string& prefix) {
+    return ScenarioError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0,
+                         e.mark.column >= 0 ? e.mark.column + 1 : 0, "", prefix + e.msg);
+  };
   YAML::Node root;
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw ScenarioError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.mark.column >= 0 ? e.mark.column + 1 : 0,
-                        "", "not valid YAML: " + e.msg);
+    throw yaml_error(e, "not valid YAML: ");
   }
   if (!root.IsDefined() || root.IsNull()) throw ScenarioError(source, 0, 0, "", "the scenario is empty");
+  Scenario s;
+  const Reader in{source, &s};
   const std::string stem = std::filesystem::path(source).stem().string();
+  s.name = stem.empty() || stem.front() == '<' ? "scenario" : stem;
+  s.source = source;
+  s.config.payload_initial_position.z() = std::numeric_limits<double>::quiet_NaN();  // unless given: resting
   try {
-    Scenario s = ReadScenario(in, root, stem.empty() || stem.front() == '<' ? "scenario" : stem);
-    s.source = source;
-    return s;
+    Of<FillScenario>().Read(At{&in, root, "", root.Mark()}, s);
   } catch (const YAML::Exception& e) {
-    // A malformed tree that the checks above did not anticipate.
-    throw ScenarioError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0, e.mark.column >= 0 ? e.mark.column + 1 : 0,
-                        "", e.msg);
+    throw yaml_error(e, "");  // a malformed tree that the checks did not anticipate
   }
+  return s;
 }
 
 Scenario LoadScenarioFile(const std::string& path) {
@@ -894,8 +1186,15 @@ mpc:
   rate: 30
   horizon: 15
   dt: 0.0333333333333333
-  # A 2 cm blend keeps the optimum off the reach limits (the plant allows 1 cm beyond them).
-  penalty: {K: 1000.0, eps: 0.02}
+  # A stiff penalty with a 2 cm blend keeps the optimum off the reach limits (the plant allows 1 cm
+  # beyond them); the same numbers for every family (eps in newtons for the force families).
+  penalty:
+    leg_reach: {K: 1000.0, eps: 0.02}
+    arm_reach: {K: 1000.0, eps: 0.02}
+    unilateral: {K: 1000.0, eps: 0.02}
+    friction: {K: 1000.0, eps: 0.02}
+    ditch: {K: 1000.0, eps: 0.02}
+    region: {K: 1000.0, eps: 0.02}
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}
@@ -918,111 +1217,23 @@ disturbances:
 
 Scenario DefaultScenario() { return LoadScenarioText(DefaultScenarioYaml(), "<built-in default>"); }
 
-std::string ScenarioToJson(const Scenario& s) {
-  const SimulationConfig& c = s.config;
-  const OcpSettings& o = c.mpc.ocp;
-  const SqpSettings& q = c.mpc.sqp;
-  Json j;
-  j["name"] = s.name;
-  j["description"] = s.description;
-  j["duration"] = c.duration;
-  j["plant_rate"] = c.plant.rate;
-  j["velocity_error_from"] = c.velocity_error_from;
-  j["gravity"] = ToJson(c.team.gravity);
-  Json& m = j["mpc"];
-  m["rate"] = c.mpc_rate;
-  m["horizon"] = o.horizon;
-  m["dt"] = o.dt;
-  m["mu"] = o.mu;
-  m["reference_leash"] = o.reference_leash;
-  m["delay_by_solve_time"] = c.delay_by_solve_time;
-  const CostWeights& w = o.weights;
-  m["weights"] = Json{{"W_p", ToJson(w.W_p)},         {"w_q", w.w_q},   {"W_pdot", ToJson(w.W_pdot)},
-                      {"W_omega", ToJson(w.W_omega)}, {"W_r", ToJson(w.W_r)}, {"W_f", ToJson(w.W_f)},
-                      {"W_tau", ToJson(w.W_tau)},     {"w0", w.w0},     {"wN", w.wN}};
-  m["penalty"] = Json{{"K", o.penalty[PenaltyFamily::kLegReach].K}, {"eps", o.penalty[PenaltyFamily::kLegReach].eps}};
-  const ConstraintSwitches& cs = o.constraints;
-  m["constraints"] = Json{{"leg_reach", cs.leg_reach}, {"arm_reach", cs.arm_reach}, {"unilateral", cs.unilateral},
-                          {"friction", cs.friction},   {"ditches", cs.ditches},     {"regions", cs.regions}};
-  m["sqp"] = Json{{"max_iterations", q.max_iterations},
-                  {"max_iterations_first", q.max_iterations_first},
-                  {"step_tolerance", q.step_tolerance},
-                  {"constraint_tolerance", q.constraint_tolerance},
-                  {"merit_equality_weight", q.merit_equality_weight},
-                  {"armijo", q.armijo},
-                  {"backtrack", q.backtrack},
-                  {"max_backtracks", q.max_backtracks},
-                  {"qp_backend", q.qp_backend},
-                  {"rti_line_search", q.rti_line_search}};
-  j["plant"] = Json{{"mu", c.plant.mu}, {"swing_clearance", c.plant.swing_clearance}};
-  Json& f = j["failures"];
-  f["grip_margin"] = c.failures.grip_margin;
-  f["leg_margin"] = c.failures.leg_margin;
-  f["fall_height_fraction"] = c.failures.fall_height_fraction;
-  f["max_tilt_deg"] = c.failures.max_tilt * 180.0 / kPi;
-  f["fatal"] = Json::array();
-  for (int k = 0; k < kNumFailureChecks; ++k) {
-    if (c.failures.fatal[Z(k)]) f["fatal"].push_back(ToString(static_cast<FailureCheck>(k)));
-  }
-  const PayloadDescription& pl = c.team.payload;
-  j["payload"] = Json{{"mass", pl.mass},
-                      {"inertia", ToJson(pl.inertia)},
-                      {"size", ToJson(pl.size)},
-                      {"initial_position", ToJson(c.payload_initial_position)},
-                      {"initial_yaw", c.payload_initial_yaw}};
-  Json& robots = j["robots"] = Json::array();
-  for (int i = 0; i < c.team.num_robots(); ++i) {
-    const RobotDescription& r = c.team.robots[Z(i)];
-    const HandAttachment& h = pl.handles[Z(i)];
-    Json rj;
-    if (Z(i) < s.presets.size() && !s.presets[Z(i)].empty()) rj["preset"] = s.presets[Z(i)];
-    rj["name"] = r.name;
-    rj["handle"] = ToJson(h.p_B0);
-    rj["handle_orientation"] = Json::array({h.q_B0.w(), h.q_B0.x(), h.q_B0.y(), h.q_B0.z()});
-    rj["mass"] = r.mass;
-    rj["inertia"] = ToJson(r.inertia);
-    rj["hips"] = Json::array();
-    for (const Vec3& hip : r.hip_B) rj["hips"].push_back(ToJson(hip));
-    rj["leg_reach"] = r.leg_reach;
-    rj["shoulder"] = ToJson(r.shoulder_B);
-    rj["arm_reach"] = r.arm_reach;
-    rj["hand_offset"] = ToJson(r.hand_offset_B);
-    rj["nominal_height"] = r.nominal_height;
-    rj["hip_offset"] = r.hip_offset;
-    rj["thigh_length"] = r.thigh_length;
-    rj["calf_length"] = r.calf_length;
-    rj["body_size"] = ToJson(r.body_size);
-    rj["gait"] = GaitToJson(c.gaits[Z(i)]);
-    rj["phase_shift"] = c.gaits[Z(i)].phase_shift();
-    robots.push_back(rj);
-  }
-  j["terrain"] = TerrainToJson(*c.terrain.height);
-  Json& ditches = j["ditches"] = Json::array();
-  for (const Ditch& d : c.terrain.ditches) ditches.push_back(Json{{"a", d.a}, {"b", d.b}, {"c", d.c}, {"width", d.width}});
-  Json& regions = j["regions"] = Json::array();
-  for (const ConvexRegion& r : c.terrain.allowed_regions) {
-    Json faces = Json::array();
-    for (const HalfSpace& hs : r.faces) faces.push_back(Json{{"a", ToJson(hs.a)}, {"b", hs.b}});
-    regions.push_back(Json{{"faces", faces}});
-  }
-  Json& commands = j["commands"] = Json::array();
-  for (const CommandSegment& seg : c.commands) {
-    commands.push_back(Json{{"at", seg.start_time},
-                            {"vx", seg.command.vx},
-                            {"vy", seg.command.vy},
-                            {"yaw_rate", seg.command.yaw_rate}});
-  }
-  Json& dist = j["disturbances"] = Json::array();
-  for (const Disturbance& d : c.disturbances) {
-    dist.push_back(Json{{"body", BodyName(d.body)},
-                        {"at", d.start_time},
-                        {"duration", d.duration},
-                        {"force", ToJson(d.force_W)},
-                        {"torque", ToJson(d.torque_W)}});
-  }
-  const TeamDescription plant = PlantTeam(c);
-  j["mismatch"] = Json{{"payload_mass", plant.payload.mass}, {"payload_inertia", ToJson(plant.payload.inertia)}};
-  return j.dump(2) + "\n";
+std::string ScenarioToJson(const Scenario& s) { return Of<FillScenario>().Write(s).dump(2) + "\n"; }
+
+std::string ScenarioSchemaMarkdown() {
+  Doc d{
+      "# Scenario files\n\n"
+      "<!-- Generated from the schema in src/io/scenario.cpp; do not edit. Regenerate with\n"
+      "     build/apps/caravan schema > docs/scenario.md   (a test fails while this file is stale) -->\n\n"
+      "A scenario is a YAML file; a run's `config.json` holds the same schema fully resolved (every default "
+      "filled in, presets and random ditches expanded) and loads as a scenario. Every key is optional unless "
+      "its default says *required*. Unknown keys, keys given twice, values of the wrong type and values out "
+      "of "
+      "range are errors, reported before anything runs as `file:line:column: key: problem`. Deprecated keys "
+      "still load, with a warning `file:line:column: warning: ...` naming the replacement. Units are SI; "
+      "vectors are in the world frame unless the key says otherwise.\n\n",
+      ""};
+  Of<FillScenario>().Document("", "Top level", 2, d);
+  return d.md + "## Deprecated keys\n\n| key | replaced by |\n|---|---|\n" + d.deprecated;
 }
 
 }  // namespace caravan

@@ -157,6 +157,28 @@ TEST_F(Cli, InterruptedRunKeepsWhatItWroteAndSaysSo) {
   EXPECT_EQ(rows, s["plant_steps"].get<long>());
 }
 
+TEST_F(Cli, SchemaPrintsDocsScenarioMd) {
+  const Result r = RunCli({"schema"});
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_TRUE(r.out == ReadFile(fs::path(CARAVAN_SOURCE_DIR) / "docs" / "scenario.md"))
+      << "docs/scenario.md is out of date; regenerate it with: build/apps/caravan schema > docs/scenario.md";
+}
+
+TEST_F(Cli, DeprecatedKeysAreWarnedAboutBeforeTheRun) {
+  const fs::path dir = FreshDir("deprecated");
+  const fs::path yaml = dir.string() + ".yaml";
+  std::ofstream(yaml)
+      << "duration: 0.1\nmpc: {penalty: {K: 1000.0, eps: 0.02}}\nrobots:\n"
+         "  - {preset: laikago, handle: [1.2, 0, 0]}\n  - {preset: laikago, handle: [-1.2, 0, 0]}\n";
+  const Result r = RunCli({"run", yaml.string(), "--out", (dir / "run").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  const std::string warning = "caravan: " + yaml.string() +
+                              ":2:20: warning: mpc.penalty.K and mpc.penalty.eps are "
+                              "deprecated";
+  EXPECT_NE(r.out.find(warning), std::string::npos) << r.out;
+  EXPECT_LT(r.out.find(warning), r.out.find("caravan: running")) << r.out;
+}
+
 }  // namespace
 
 namespace {

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -303,6 +305,146 @@ TEST(ScenarioErrors, ErrorCarriesItsParts) {
     EXPECT_EQ(e.column(), 9);
     EXPECT_EQ(e.key(), "robots");
   }
+}
+
+// ---- One schema: docs/scenario.md, deprecated keys ---------------------------------------------
+
+TEST(ScenarioSchema, DocsScenarioMdIsWhatTheCodeGenerates) {
+  const fs::path doc = fs::path(CARAVAN_SOURCE_DIR) / "docs" / "scenario.md";
+  EXPECT_TRUE(testing::ReadFile(doc) == ScenarioSchemaMarkdown())
+      << doc.string() << " is out of date; regenerate it with: build/apps/caravan schema > docs/scenario.md";
+}
+
+// Every key path config.json writes ("mpc.penalty.ditch.K", "robots[].gait[].at") is documented.
+void CollectKeys(const nlohmann::json& j, const std::string& path, std::set<std::string>& keys) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      const std::string key = path.empty() ? it.key() : path + "." + it.key();
+      keys.insert(key);
+      CollectKeys(*it, key, keys);
+    }
+  } else if (j.is_array()) {
+    for (const auto& e : j) CollectKeys(e, path + "[]", keys);
+  }
+}
+
+TEST(ScenarioSchema, DocumentsEveryKeyThatConfigJsonWrites) {
+  std::vector<Scenario> scenarios;
+  for (const auto& f : ShippedScenarios()) scenarios.push_back(LoadScenarioFile(f.string()));
+  // What the shipped ones leave out: a height field, regions, a mismatch.
+  scenarios.push_back(LoadScenarioText(
+      std::string(kMinimal) + "terrain: {kind: heightfield, origin: [-5, -5], spacing: 5, nx: 3, ny: 3, "
+                              "heights: [0, 0, 0, 0, 0, 0, 0, 0, 0]}\n"
+                              "regions: [{x: [-4, 4], y: [-2, 2]}]\nmismatch: {payload_mass: 20}\n",
+      "more.yaml"));
+  const std::string md = ScenarioSchemaMarkdown();
+  std::set<std::string> keys;
+  for (const Scenario& s : scenarios) CollectKeys(nlohmann::json::parse(ScenarioToJson(s)), "", keys);
+  for (const std::string& key : keys) EXPECT_NE(md.find("| `" + key + "` |"), std::string::npos) << key;
+  EXPECT_NE(md.find("| `mpc.penalty.K` | `mpc.penalty.<family>.K`"), std::string::npos)
+      << "the deprecated keys";
+}
+
+const char* kOldPenalty = R"(name: penalty
+robots:
+  - {preset: laikago, handle: [1.2, 0, 0]}
+  - {preset: laikago, handle: [-1.2, 0, 0]}
+mpc:
+  penalty: {K: 1000.0, eps: 0.02}
+)";
+
+std::string NewPenalty() {
+  std::string text =
+      std::string(kOldPenalty).substr(0, std::string(kOldPenalty).find("  penalty:")) + "  penalty:\n";
+  for (const char* f : {"leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region"}) {
+    text += "    " + std::string(f) + ": {K: 1000.0, eps: 0.02}\n";
+  }
+  return text;
+}
+
+TEST(ScenarioDeprecation, TheSinglePenaltyLoadsLikeEveryFamilyWithOneWarningNamingTheReplacement) {
+  const Scenario old = LoadScenarioText(kOldPenalty, "old.yaml");
+  const Scenario now = LoadScenarioText(NewPenalty(), "new.yaml");
+  EXPECT_EQ(ScenarioToJson(old), ScenarioToJson(now));
+  EXPECT_TRUE(now.warnings.empty());
+  ASSERT_EQ(old.warnings.size(), 1u);
+  const std::string& w = old.warnings[0];
+  EXPECT_EQ(w.rfind("old.yaml:6:16: warning: mpc.penalty.K and mpc.penalty.eps are deprecated", 0), 0u) << w;
+  EXPECT_NE(
+      w.find("use mpc.penalty.<family>.K and mpc.penalty.<family>.eps (leg_reach, arm_reach, unilateral, "
+             "friction, ditch, region)"),
+      std::string::npos)
+      << w;
+  for (const PenaltySettings& p : old.config.mpc.ocp.penalty.family) {
+    EXPECT_EQ(p.K, 1000.0);
+    EXPECT_EQ(p.eps, 0.02);
+  }
+  // config.json has the per-family form only.
+  const auto penalty = nlohmann::json::parse(ScenarioToJson(old))["mpc"]["penalty"];
+  EXPECT_EQ(penalty.size(), 6u);
+  EXPECT_FALSE(penalty.contains("K"));
+  EXPECT_EQ(penalty["friction"]["eps"], 0.02);
+  // Only K: one warning, for K.
+  const Scenario k = LoadScenarioText(std::string(kMinimal) + "mpc: {penalty: {K: 5}}\n", "k.yaml");
+  ASSERT_EQ(k.warnings.size(), 1u);
+  EXPECT_NE(k.warnings[0].find("mpc.penalty.K is deprecated: "), std::string::npos) << k.warnings[0];
+  EXPECT_EQ(k.config.mpc.ocp.penalty[PenaltyFamily::kRegion].K, 5.0);
+  EXPECT_EQ(k.config.mpc.ocp.penalty[PenaltyFamily::kRegion].eps, PenaltySettings{}.eps);
+}
+
+TEST(ScenarioDeprecation, PerFamilyKeysOverrideTheSinglePenaltyWhereverTheyAre) {
+  const Scenario s = LoadScenarioText(
+      std::string(kMinimal) + "mpc: {penalty: {ditch: {K: 7}, friction: {eps: 3}, K: 5, eps: 0.1}}\n",
+      "both.yaml");
+  const PenaltyFamilies& p = s.config.mpc.ocp.penalty;
+  EXPECT_EQ(p[PenaltyFamily::kDitch].K, 7.0);
+  EXPECT_EQ(p[PenaltyFamily::kDitch].eps, 0.1);
+  EXPECT_EQ(p[PenaltyFamily::kFriction].K, 5.0);
+  EXPECT_EQ(p[PenaltyFamily::kFriction].eps, 3.0);
+  EXPECT_EQ(p[PenaltyFamily::kLegReach].K, 5.0);
+  EXPECT_EQ(p[PenaltyFamily::kLegReach].eps, 0.1);
+  EXPECT_EQ(s.warnings.size(), 1u);
+}
+
+TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToTheSameScenario) {
+  // Written by `caravan run scenarios/push.yaml` before the penalty was split by family.
+  const Scenario old = LoadScenarioFile(
+      (fs::path(CARAVAN_SOURCE_DIR) / "tests" / "io" / "data" / "push_config_single_penalty.json").string());
+  const Scenario push = LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "push.yaml").string());
+  EXPECT_EQ(ScenarioToJson(old), ScenarioToJson(push));
+  EXPECT_EQ(old.warnings.size(), 1u);
+}
+
+TEST(ScenarioDeprecation, ShippedScenariosUseNoDeprecatedKeys) {
+  for (const auto& f : ShippedScenarios()) EXPECT_TRUE(LoadScenarioFile(f.string()).warnings.empty()) << f;
+  EXPECT_TRUE(DefaultScenario().warnings.empty());
+}
+
+// Two files that used to fail with yaml-cpp's "invalid node" instead of loading or naming the key.
+TEST(ScenarioFiles, APayloadWithoutInitialPositionRestsOnTheHands) {
+  const Scenario s = LoadScenarioText(
+      std::string(kMinimal) + "payload: {mass: 20, inertia: [[2, 0, 0], [0, 30, 0], [0, 0, 2]]}\n", "p.yaml");
+  EXPECT_EQ(s.config.team.payload.mass, 20.0);
+  EXPECT_EQ(s.config.team.payload.inertia(1, 1), 30.0);
+  EXPECT_EQ(s.config.payload_initial_position.z(),
+            LoadScenarioText(kMinimal, "m.yaml").config.payload_initial_position.z());
+  const std::string e = LoadError("rate.yaml", std::string(kMinimal) + "plant_rate: 10\n");
+  EXPECT_NE(e.find("rate.yaml:1:1: mpc.rate: must not exceed plant_rate"), std::string::npos) << e;
+}
+
+TEST(ScenarioErrors, PerFamilyPenaltiesAreCheckedLikeEveryKey) {
+  const std::string eps =
+      LoadError("eps.yaml", std::string(kMinimal) + "mpc:\n  penalty:\n    friction: {eps: 0}\n");
+  EXPECT_NE(eps.find("eps.yaml:7:21: mpc.penalty.friction.eps: must be positive, got 0"), std::string::npos)
+      << eps;
+  const std::string typo =
+      LoadError("fam.yaml", std::string(kMinimal) + "mpc: {penalty: {frction: {K: 1}}}\n");
+  EXPECT_NE(typo.find("fam.yaml:5:17: mpc.penalty.frction: unknown key; did you mean 'friction'?"),
+            std::string::npos)
+      << typo;
+  const std::string twice =
+      LoadError("twice.yaml", std::string(kMinimal) + "mpc: {penalty: {ditch: {K: 1, K: 2}}}\n");
+  EXPECT_NE(twice.find("mpc.penalty.ditch.K: appears twice"), std::string::npos) << twice;
 }
 
 }  // namespace
