@@ -80,8 +80,8 @@ class GaussNewtonSink final : public ResidualSink {
     Eigen::VectorXd& out = v.input ? qp_.r[k_] : qp_.q[k_];
     if (v.size == 3) {
       out.segment<3>(v.offset) += g;
-    } else {
-      out.segment(v.offset, v.size) += g.head(v.size);
+    } else {  // plain loops: GCC 12 sees AVX-512 loads past a Vec3 in g.head(size) (-Warray-bounds)
+      for (int i = 0; i < v.size; ++i) out[v.offset + i] += g[i];
     }
   }
   void AddHessian(const VarBlock& a, const VarBlock& b, const Mat3& h) {
@@ -100,7 +100,9 @@ class GaussNewtonSink final : public ResidualSink {
     if (a.size == 3 && b.size == 3) {
       out->block<3, 3>(a.offset, b.offset) += h;
     } else {
-      out->block(a.offset, b.offset, a.size, b.size) += h.topLeftCorner(a.size, b.size);
+      for (int j = 0; j < b.size; ++j) {
+        for (int i = 0; i < a.size; ++i) (*out)(a.offset + i, b.offset + j) += h(i, j);
+      }
     }
   }
 

@@ -14,19 +14,6 @@ double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-bool QpFinite(const OcpQp& qp) {
-  for (size_t k = 0; k < qp.A.size(); ++k) {
-    if (!qp.A[k].allFinite() || !qp.B[k].allFinite() || !qp.b[k].allFinite() || !qp.R[k].allFinite() ||
-        !qp.S[k].allFinite() || !qp.r[k].allFinite()) {
-      return false;
-    }
-  }
-  for (size_t k = 0; k < qp.Q.size(); ++k) {
-    if (!qp.Q[k].allFinite() || !qp.q[k].allFinite()) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 const char* ToString(SqpStatus status) {
@@ -85,7 +72,9 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
     const double cost = problem.Linearize(it, qp_);
     const auto t1 = Clock::now();
     stats.time_derivatives_ms += Ms(t0, t1);
-    if (!std::isfinite(cost) || !QpFinite(qp_)) {
+    // A non-finite entry of the QP is reported by the back-end (OcpQpSolver's contract), which reads
+    // every entry anyway; checking it here as well cost a second pass over the QP.
+    if (!std::isfinite(cost)) {
       stats.status = SqpStatus::kNonFinite;
       return stats;
     }

@@ -106,7 +106,9 @@ TEST(Steering, ChangeGaitMatchesAControllerBuiltWithTheSameSchedule) {
     EXPECT_EQ(a.contacts, b.contacts) << "step " << step;
     EXPECT_LT(MaxPlanDifference(a, b), 1e-12) << "step " << step;
     // The late controller plans with the same contacts from the step after its call on.
-    if (step >= 2) EXPECT_EQ(a.contacts, c.contacts) << "step " << step;
+    if (step >= 2) {
+      EXPECT_EQ(a.contacts, c.contacts) << "step " << step;
+    }
     // Robot 1 stands from the change time on.
     for (size_t k = 0; k < c.contacts.size(); ++k) {
       if (step >= 2 && c.t0 + static_cast<double>(k) * kDt >= change + 1e-9) {

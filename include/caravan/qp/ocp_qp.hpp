@@ -115,6 +115,8 @@ class OcpQpSolver {
  public:
   virtual ~OcpQpSolver() = default;
   virtual void Setup(const OcpQpDims& dims) = 0;
+  /// Solves `qp` into `sol`. Contract: returns QpStatus::kNonFinite when any entry of the QP data or
+  /// of the solution is NaN or Inf (the SQP relies on it and does not check the QP itself).
   virtual QpStatus Solve(const OcpQp& qp, OcpQpSolution& sol) = 0;
   virtual std::string Name() const = 0;
 };
