@@ -1,10 +1,12 @@
 // The command-line tool: parse arguments, load, run, write. No algorithm code lives here.
 //
-//   caravan run [SCENARIO.yaml | config.json] [--out DIR]   closed-loop run into a run folder
-//   caravan replay RUN_DIR                                   (re)writes the run's HTML replay
+//   caravan run [SCENARIO.yaml | config.json] [--out DIR [--overwrite]]   closed-loop run into a run folder
+//   caravan replay RUN_DIR [--partial]                       (re)writes the run's HTML replay
 //   caravan schema                                           prints the scenario reference (docs/scenario.md)
 //
-// Exit codes: 0 completed, 1 failed run (or replay error), 2 bad input, 130 interrupted (SIGINT).
+// Exit codes: 0 completed, 1 failed run (or replay error), 2 bad input (nothing written; also a
+// non-empty --out without --overwrite, and a run folder `replay` refuses as unfinished), 3 a write
+// to the run folder failed (disk full, ...), 130 interrupted (SIGINT), 143 terminated (SIGTERM).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -29,13 +31,21 @@ using Clock = std::chrono::steady_clock;
 constexpr int kExitCompleted = 0;
 constexpr int kExitFailed = 1;
 constexpr int kExitBadInput = 2;
-constexpr int kExitInterrupted = 130;
+constexpr int kExitWriteError = 3;
+constexpr int kExitInterrupted = 130;   // 128 + SIGINT
+constexpr int kExitTerminated = 143;    // 128 + SIGTERM
 
+constexpr const char* kExitCodesHelp =
+    "Exit codes: 0 completed, 1 the run failed a check (or replay error), 2 bad input (nothing is written), "
+    "3 a write to the run folder failed (disk full, ...), 130 interrupted (SIGINT), 143 terminated (SIGTERM).";
+
+// The signal that asked the run to stop (SIGINT or SIGTERM), 0 while none did. The loop checks it
+// between steps, so the run ends after a whole step with whole rows and a final summary.json.
 volatile std::sig_atomic_t g_stop = 0;
 
-extern "C" void OnSigint(int) {
-  g_stop = 1;
-  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+extern "C" void OnStopSignal(int sig) {
+  g_stop = sig;
+  std::signal(sig, SIG_DFL);  // a second Ctrl-C (or SIGTERM) ends the process at once
 }
 
 // Forwards to the run writer and shows progress: a bar on a terminal, plain lines otherwise.
@@ -79,7 +89,7 @@ class CliObserver final : public caravan::RunObserver {
     }
   }
 
-  bool StopRequested() override { return g_stop != 0; }
+  bool StopRequested() override { return g_stop != 0 || writer_.StopRequested(); }
 
   void Done() {
     if (tty_) std::fputc('\n', stderr);
@@ -111,7 +121,55 @@ class CliObserver final : public caravan::RunObserver {
   std::string export_prefix_;
 };
 
-int Run(const std::string& scenario_path, const std::string& out_dir, long export_qp_step) {
+// The run folder --out names: created when missing; an existing non-empty folder only with
+// --overwrite, and then only the files Caravan writes (RunFileNames() and their .tmp) are removed.
+// Returns an exit code, or -1 when the folder is ready.
+int PrepareRunFolder(const std::string& dir, bool overwrite) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(dir, ec);
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st)) {
+      std::cerr << "caravan: the run folder " << dir << " exists and is not a folder\n";
+      return kExitBadInput;
+    }
+    const bool empty = fs::is_empty(dir, ec);
+    if (ec) {
+      std::cerr << "caravan: cannot read the run folder " << dir << ": " << ec.message() << "\n";
+      return kExitBadInput;
+    }
+    if (!empty && !overwrite) {
+      std::cerr << "caravan: the run folder " << dir
+                << " is not empty; pass --overwrite to replace its run files (other files are kept), "
+                   "or choose another --out\n";
+      return kExitBadInput;
+    }
+    if (!empty) {
+      for (const std::string& name : caravan::RunFileNames()) {
+        for (const std::string& file : {name, name + ".tmp"}) {
+          const fs::path path = fs::path(dir) / file;
+          if (fs::is_directory(fs::symlink_status(path, ec))) {
+            std::cerr << "caravan: cannot overwrite " << path.string() << ": it is a folder\n";
+            return kExitBadInput;
+          }
+          fs::remove(path, ec);  // removes a symlink, never what it points to
+          if (ec) {
+            std::cerr << "caravan: cannot remove " << path.string() << ": " << ec.message() << "\n";
+            return kExitWriteError;
+          }
+        }
+      }
+    }
+    return -1;
+  }
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    std::cerr << "caravan: cannot create the run folder " << dir << (ec ? ": " + ec.message() : "") << "\n";
+    return kExitBadInput;
+  }
+  return -1;
+}
+
+int Run(const std::string& scenario_path, const std::string& out_dir, bool overwrite, long export_qp_step) {
   caravan::Scenario scenario;
   // Everything is loaded and checked before the run folder exists.
   try {
@@ -130,15 +188,13 @@ int Run(const std::string& scenario_path, const std::string& out_dir, long expor
   }
 
   const std::string dir = out_dir.empty() ? caravan::DefaultRunDirectory(scenario.name) : out_dir;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec || !fs::is_directory(dir)) {
-    std::cerr << "caravan: cannot create the run folder " << dir << (ec ? ": " + ec.message() : "") << "\n";
-    return kExitBadInput;
-  }
+  if (const int code = PrepareRunFolder(dir, overwrite); code >= 0) return code;
 
-  std::signal(SIGINT, OnSigint);
+  std::signal(SIGINT, OnStopSignal);
+  std::signal(SIGTERM, OnStopSignal);
+  const bool tty = isatty(STDERR_FILENO) == 1;
   caravan::RunSummary summary;
+  std::string write_error;
   try {
     caravan::RunWriter writer(dir, scenario);
     std::cerr << "caravan: running " << scenario.name << " (" << scenario.source << ") for " << scenario.config.duration
@@ -150,11 +206,23 @@ int Run(const std::string& scenario_path, const std::string& out_dir, long expor
     summary = loop->Run(&observer);
     observer.Done();
     writer.Finish(summary);
+    write_error = writer.error();
+  } catch (const caravan::RunWriteError& e) {
+    std::cerr << (tty ? "\n" : "") << "caravan: " << e.what() << "\n";
+    return kExitWriteError;
   } catch (const std::exception& e) {
-    std::cerr << "\ncaravan: " << e.what() << "\n";
+    std::cerr << (tty ? "\n" : "") << "caravan: " << e.what() << "\n";
     return kExitFailed;
   }
   std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (!write_error.empty()) {
+    // The rows up to the error are kept; summary.json says io_error and how many are on disk.
+    std::cerr << "caravan: " << write_error << "\n";
+    std::cerr << "caravan: run stopped at t = " << summary.simulated_time << " s; " << dir
+              << "/summary.json says io_error\n";
+    return kExitWriteError;
+  }
 
   std::printf("%s: %s after %.3f s simulated (%.2fx real time, MPC median %.2f ms, p99 %.2f ms)\n",
               scenario.name.c_str(), caravan::ToString(summary.outcome), summary.simulated_time,
@@ -173,15 +241,24 @@ int Run(const std::string& scenario_path, const std::string& out_dir, long expor
   switch (summary.outcome) {
     case caravan::RunOutcome::kCompleted: return kExitCompleted;
     case caravan::RunOutcome::kFailed: return kExitFailed;
-    case caravan::RunOutcome::kInterrupted: return kExitInterrupted;
+    case caravan::RunOutcome::kInterrupted: return g_stop == SIGTERM ? kExitTerminated : kExitInterrupted;
   }
   return kExitFailed;
 }
 
-int Replay(const std::string& run_dir) {
+int Replay(const std::string& run_dir, bool partial) {
   if (!fs::is_directory(run_dir)) {
     std::cerr << "caravan: " << run_dir << " is not a run folder\n";
     return kExitBadInput;
+  }
+  // A replay looks like a finished run: an unfinished folder is refused unless asked for.
+  if (const std::string reason = caravan::UnfinishedRunReason(run_dir); !reason.empty()) {
+    if (!partial) {
+      std::cerr << "caravan: not replaying " << run_dir << ": " << reason
+                << "; pass --partial to replay what it holds\n";
+      return kExitBadInput;
+    }
+    std::cerr << "caravan: replaying a partial run folder: " << reason << "\n";
   }
   const std::string error = caravan::WriteReplay(run_dir);
   if (!error.empty()) {
@@ -196,12 +273,19 @@ int Replay(const std::string& run_dir) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Caravan: centralized MPC for teams of one-armed quadrupeds carrying one payload"};
+  app.footer(kExitCodesHelp);
   app.require_subcommand(1);
   std::string scenario_path, out_dir, run_dir;
   CLI::App* run = app.add_subcommand("run", "Run a scenario in closed loop and write a run folder");
   run->add_option("scenario", scenario_path,
                   "Scenario YAML (or a run's config.json); without it the built-in default (the push)");
-  run->add_option("--out,-o", out_dir, "Run folder (default runs/<scenario>-<timestamp>)");
+  run->add_option("--out,-o", out_dir, "Run folder (default runs/<scenario>-<timestamp>); an existing non-empty one "
+                  "only with --overwrite");
+  bool overwrite = false;
+  run->add_flag("--overwrite", overwrite,
+                "Reuse a non-empty --out folder: remove only the files Caravan writes there (config.json, "
+                "trajectory.csv, mpc.csv, summary.json, replay.html, fig5.svg and their .tmp); others are kept");
+  run->footer(kExitCodesHelp);
   long export_qp_step = -1;
   run->add_option("--export-qp", export_qp_step,
                   "After MPC step N (0-based), write the QP of the next SQP iteration as Matrix Market files "
@@ -209,6 +293,10 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   CLI::App* replay = app.add_subcommand("replay", "Write replay.html for a run folder");
   replay->add_option("run_dir", run_dir, "The run folder")->required();
+  bool partial = false;
+  replay->add_flag("--partial", partial,
+                   "Replay a folder whose run did not finish (summary.json missing, 'running' or 'io_error', "
+                   "or rows missing) instead of refusing it");
   CLI::App* schema =
       app.add_subcommand("schema", "Print the scenario file reference (docs/scenario.md) in Markdown");
   try {
@@ -221,8 +309,8 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitBadInput;
   }
-  if (run->parsed()) return Run(scenario_path, out_dir, export_qp_step);
-  if (replay->parsed()) return Replay(run_dir);
+  if (run->parsed()) return Run(scenario_path, out_dir, overwrite, export_qp_step);
+  if (replay->parsed()) return Replay(run_dir, partial);
   if (schema->parsed()) {
     std::fputs(caravan::ScenarioSchemaMarkdown().c_str(), stdout);
     return kExitCompleted;

@@ -1,13 +1,18 @@
 #include "caravan/io/run_writer.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <system_error>
 
 #include "caravan/sim/plant.hpp"
 
@@ -40,22 +45,47 @@ std::vector<int> DisturbedBodies(const SimulationConfig& config) {
   return bodies;
 }
 
+std::string WriteErrorMessage(const std::string& path, int err) {
+  return "cannot write " + path + ": " + std::strerror(err);
+}
+
+[[noreturn]] void ThrowWriteError(const std::string& path, int err) {
+  throw RunWriteError(WriteErrorMessage(path, err));
+}
+
 std::FILE* Open(const fs::path& path) {
   std::FILE* f = std::fopen(path.string().c_str(), "wb");
-  if (!f) throw std::runtime_error("cannot write " + path.string());
+  if (!f) ThrowWriteError(path.string(), errno);
   return f;
+}
+
+// fsync, where the file supports it: some filesystems report a full disk only at write-back.
+// EINVAL/EROFS/ENOTSUP mean "cannot be synced" (a pipe, a device), not a lost write.
+bool Sync(std::FILE* f) {
+  if (::fsync(fileno(f)) == 0) return true;
+  return errno == EINVAL || errno == EROFS || errno == ENOTSUP;
 }
 
 void WriteTextFile(const fs::path& path, const std::string& text) {
   // Write beside, then rename: a reader never sees half a file.
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << text;
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+  const std::string tmp = path.string() + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) ThrowWriteError(tmp, errno);
+  const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 && Sync(f);
+  const int err = errno;
+  const bool closed = std::fclose(f) == 0;
+  if (!written || !closed) {
+    const int e = written ? errno : err;
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    ThrowWriteError(tmp, e);
   }
-  fs::rename(tmp, path);
+  if (std::rename(tmp.c_str(), path.string().c_str()) != 0) {
+    const int e = errno;
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw RunWriteError("cannot rename " + tmp + " to " + path.string() + ": " + std::strerror(e));
+  }
 }
 
 void WriteHeader(std::FILE* f, const std::vector<std::string>& cols) {
@@ -111,10 +141,27 @@ std::vector<std::string> MpcColumns(const SimulationConfig& config) {
   return cols;
 }
 
-std::string SummaryToJson(const Scenario& scenario, const RunSummary& s) {
+const std::vector<std::string>& RunFileNames() {
+  static const std::vector<std::string> names = {"config.json", "trajectory.csv", "mpc.csv",
+                                                 "summary.json", "replay.html",    "fig5.svg"};
+  return names;
+}
+
+std::string RunningSummaryToJson(const Scenario& scenario) {
   Json j;
   j["scenario"] = scenario.name;
-  j["outcome"] = ToString(s.outcome);
+  j["outcome"] = "running";
+  j["duration"] = scenario.config.duration;
+  j["rows"] = Json{{"trajectory", 0}, {"mpc", 0}};
+  return j.dump(2) + "\n";
+}
+
+std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const RunFiles& files) {
+  Json j;
+  j["scenario"] = scenario.name;
+  j["outcome"] = files.io_error.empty() ? ToString(s.outcome) : "io_error";
+  if (!files.io_error.empty()) j["io_error"] = files.io_error;
+  if (files.trajectory_rows >= 0) j["rows"] = Json{{"trajectory", files.trajectory_rows}, {"mpc", files.mpc_rows}};
   if (s.failure) {
     const FailureEvent& e = *s.failure;
     Json f;
@@ -175,19 +222,29 @@ RunWriter::RunWriter(std::string run_dir, const Scenario& scenario, long flush_e
     : run_dir_(std::move(run_dir)), scenario_(scenario), flush_every_(std::max<long>(flush_every, 1)) {
   const fs::path dir(run_dir_);
   WriteTextFile(dir / "config.json", ScenarioToJson(scenario_));
+  // First, so that a folder whose run is killed says it was not finished.
+  WriteTextFile(dir / "summary.json", RunningSummaryToJson(scenario_));
   const auto traj_cols = TrajectoryColumns(scenario_.config);
   const auto mpc_cols = MpcColumns(scenario_.config);
-  trajectory_ = Open(dir / "trajectory.csv");
+  trajectory_path_ = (dir / "trajectory.csv").string();
+  mpc_path_ = (dir / "mpc.csv").string();
+  trajectory_ = Open(trajectory_path_);
   try {
-    mpc_ = Open(dir / "mpc.csv");
+    mpc_ = Open(mpc_path_);
   } catch (...) {
-    std::fclose(trajectory_);
+    std::fclose(trajectory_);  // a throwing constructor runs no destructor
     throw;
   }
   WriteHeader(trajectory_, traj_cols);
   WriteHeader(mpc_, mpc_cols);
-  std::fflush(trajectory_);
-  std::fflush(mpc_);
+  for (auto [f, path] : {std::pair{trajectory_, &trajectory_path_}, std::pair{mpc_, &mpc_path_}}) {
+    if (std::ferror(f) || std::fflush(f) != 0) {
+      const int err = errno;
+      std::fclose(trajectory_);
+      std::fclose(mpc_);
+      ThrowWriteError(*path, err);
+    }
+  }
   disturbed_bodies_ = DisturbedBodies(scenario_.config);
   // 32 characters per number is more than %.9g ever needs ("-1.23456789e-308" is 16).
   row_.assign((std::max(traj_cols.size(), mpc_cols.size()) + 4) * 32, '\0');
@@ -219,11 +276,33 @@ void RunWriter::PutText(const char* s) {
   while (*s && row_size_ + 1 < row_.size()) row_[row_size_++] = *s++;
 }
 
-void RunWriter::EndRow(std::FILE* file) {
+void RunWriter::Fail(const std::string& path, int err, bool& file_failed) {
+  file_failed = true;
+  if (error_.empty()) error_ = WriteErrorMessage(path, err);
+}
+
+void RunWriter::EndRow(std::FILE* file, const std::string& path, long& rows, bool& file_failed) {
   row_[row_size_++] = '\n';
-  std::fwrite(row_.data(), 1, row_size_, file);
+  if (!file_failed) {
+    // A whole row or an error: after a failure nothing more is written, so a row is never cut by
+    // a later success.
+    if (std::fwrite(row_.data(), 1, row_size_, file) == row_size_) {
+      ++rows;
+    } else {
+      Fail(path, errno, file_failed);
+    }
+  }
   row_size_ = 0;
   first_in_row_ = true;
+}
+
+bool RunWriter::FlushFile(std::FILE* file, const std::string& path, bool& file_failed) {
+  if (file_failed) return false;
+  if (std::fflush(file) != 0 || std::ferror(file)) {
+    Fail(path, errno, file_failed);
+    return false;
+  }
+  return true;
 }
 
 void RunWriter::OnPlantStep(const PlantStepView& view) {
@@ -264,7 +343,7 @@ void RunWriter::OnPlantStep(const PlantStepView& view) {
     put3(plant.disturbance_force_W()[Z(b)]);
     put3(plant.disturbance_torque_W()[Z(b)]);
   }
-  EndRow(trajectory_);
+  EndRow(trajectory_, trajectory_path_, trajectory_written_, trajectory_failed_);
   if (++rows_ % flush_every_ == 0) Flush();
 }
 
@@ -294,20 +373,87 @@ void RunWriter::OnMpcStep(const MpcStepView& view) {
       Put(td.valid ? td.p_W.z() : nan);
     }
   }
-  EndRow(mpc_);
+  EndRow(mpc_, mpc_path_, mpc_written_, mpc_failed_);
 }
 
 void RunWriter::Flush() {
-  if (trajectory_) std::fflush(trajectory_);
-  if (mpc_) std::fflush(mpc_);
+  if (trajectory_ && FlushFile(trajectory_, trajectory_path_, trajectory_failed_)) {
+    trajectory_flushed_ = trajectory_written_;
+  }
+  if (mpc_ && FlushFile(mpc_, mpc_path_, mpc_failed_)) mpc_flushed_ = mpc_written_;
 }
 
 void RunWriter::Finish(const RunSummary& summary) {
   Flush();
-  if (trajectory_) std::fclose(trajectory_);
-  if (mpc_) std::fclose(mpc_);
-  trajectory_ = mpc_ = nullptr;
-  WriteTextFile(fs::path(run_dir_) / "summary.json", SummaryToJson(scenario_, summary));
+  // Each file on its own: a full trajectory.csv does not make mpc.csv's rows uncertain.
+  struct Output {
+    std::FILE** file;
+    const std::string* path;
+    bool* failed;
+  };
+  for (const Output& o : {Output{&trajectory_, &trajectory_path_, &trajectory_failed_},
+                          Output{&mpc_, &mpc_path_, &mpc_failed_}}) {
+    if (!*o.file) continue;
+    if (!*o.failed && !Sync(*o.file)) Fail(*o.path, errno, *o.failed);
+    if (std::fclose(*o.file) != 0 && !*o.failed) Fail(*o.path, errno, *o.failed);
+    *o.file = nullptr;
+  }
+  RunFiles files;
+  files.trajectory_rows = trajectory_flushed_;
+  files.mpc_rows = mpc_flushed_;
+  files.io_error = error_;
+  WriteTextFile(fs::path(run_dir_) / "summary.json", SummaryToJson(scenario_, summary, files));
+}
+
+namespace {
+
+// Complete lines (ending in '\n') in a file, -1 when it cannot be read.
+long CountLines(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return -1;
+  long lines = 0;
+  char buf[1 << 16];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    lines += std::count(buf, buf + in.gcount(), '\n');
+  }
+  return lines;
+}
+
+}  // namespace
+
+// Why a run folder is not a finished run ("" when it is): summary.json missing, still "running"
+// (the run was killed or is going on), "io_error", or rows in the CSVs other than it states.
+std::string UnfinishedRunReason(const std::string& run_dir) {
+  const fs::path dir(run_dir);
+  const fs::path summary_path = dir / "summary.json";
+  std::ifstream in(summary_path, std::ios::binary);
+  if (!in) return "it has no summary.json (the run was killed, or is not a Caravan run folder)";
+  Json summary;
+  try {
+    summary = Json::parse(in);
+  } catch (const std::exception&) {
+    return summary_path.string() + " is not valid JSON";
+  }
+  if (!summary.is_object()) return summary_path.string() + " is not a JSON object";
+  auto text = [&summary](const char* key) {
+    return summary.contains(key) && summary[key].is_string() ? summary[key].get<std::string>() : std::string();
+  };
+  const std::string outcome = text("outcome");
+  if (outcome == "running") return "summary.json says the run is still running (it was killed, or is going on)";
+  if (outcome == "io_error") return "the run stopped on a write error (" + text("io_error") + ")";
+  // Folders written before summary.json stated its rows are taken as they are.
+  if (!summary.contains("rows") || !summary["rows"].is_object()) return "";
+  for (const auto& [key, file] : {std::pair{"trajectory", "trajectory.csv"}, std::pair{"mpc", "mpc.csv"}}) {
+    if (!summary["rows"].contains(key) || !summary["rows"][key].is_number_integer()) continue;
+    const long expected = summary["rows"][key].get<long>();
+    const long lines = CountLines(dir / file);
+    const long rows = lines > 0 ? lines - 1 : 0;  // less the header
+    if (rows != expected) {
+      return std::string(file) + " has " + std::to_string(rows) + " complete rows, summary.json says " +
+             std::to_string(expected) + " (the file was cut or changed)";
+    }
+  }
+  return "";
 }
 
 }  // namespace caravan

@@ -1,14 +1,17 @@
 // The command-line tool, run as a user would: exit codes (0 completed, 1 failed, 2 bad input,
-// 130 interrupted), one clear message for a bad scenario and nothing written, a run folder for a
-// good one, and Ctrl-C keeping what was written.
+// 3 write error, 130 interrupted, 143 terminated), one clear message for a bad scenario and nothing
+// written, a run folder for a good one, Ctrl-C and SIGTERM keeping what was written, a failed write
+// ending the run, --out never removing a user's files, and replay refusing unfinished folders.
 #include <gtest/gtest.h>
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -114,8 +117,17 @@ TEST_F(Cli, FailedRunExitsWithOneAndSaysWhichCheck) {
   EXPECT_TRUE(s["failure"].contains("check"));
 }
 
-TEST_F(Cli, InterruptedRunKeepsWhatItWroteAndSaysSo) {
-  const fs::path out = FreshDir("interrupted");
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+// Runs the long scenario into `out`, sends `sig` once rows have been flushed, and checks that the
+// run ends with `exit_code`, a summary saying `interrupted`, and only whole rows.
+void StopMidRunAndCheck(int sig, const std::string& name, int exit_code) {
+  const fs::path out = FreshDir(name);
   const std::string scenario = TestScenario("long_trot.yaml");
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
@@ -126,18 +138,18 @@ TEST_F(Cli, InterruptedRunKeepsWhatItWroteAndSaysSo) {
     execl(kCli.c_str(), kCli.c_str(), "run", scenario.c_str(), "--out", out.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
-  // Wait until rows have been flushed, then press Ctrl-C.
+  // Wait until rows have been flushed, then send the signal.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   std::error_code ec;
   while (std::chrono::steady_clock::now() < deadline &&
          !(fs::exists(out / "trajectory.csv", ec) && fs::file_size(out / "trajectory.csv", ec) > 200000)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  kill(pid, SIGINT);
+  kill(pid, sig);
   int status = 0;
   waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 130);
+  ASSERT_TRUE(WIFEXITED(status)) << "ended by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  EXPECT_EQ(WEXITSTATUS(status), exit_code);
   const auto s = nlohmann::json::parse(ReadFile(out / "summary.json"));
   EXPECT_EQ(s["outcome"], "interrupted");
   EXPECT_LT(s["simulated_time"].get<double>(), 60.0);
@@ -151,10 +163,178 @@ TEST_F(Cli, InterruptedRunKeepsWhatItWroteAndSaysSo) {
   const auto columns = std::count(header.begin(), header.end(), ',');
   long rows = 0;
   while (std::getline(in, line)) {
-    ASSERT_EQ(std::count(line.begin(), line.end(), ','), columns);
+    ASSERT_EQ(std::count(line.begin(), line.end(), ','), columns) << "row " << rows + 1;
     ++rows;
   }
   EXPECT_EQ(rows, s["plant_steps"].get<long>());
+  EXPECT_EQ(rows, s["rows"]["trajectory"].get<long>());
+  EXPECT_FALSE(fs::exists(out / "summary.json.tmp"));
+}
+
+TEST_F(Cli, InterruptedRunKeepsWhatItWroteAndSaysSo) { StopMidRunAndCheck(SIGINT, "interrupted", 130); }
+
+// SIGTERM (what `kill`, systemd and batch schedulers send) is handled like Ctrl-C.
+TEST_F(Cli, TerminatedRunKeepsWholeRowsAndExitsWith143) { StopMidRunAndCheck(SIGTERM, "terminated", 143); }
+
+// A file-size limit makes the writes past 300 kB fail with EFBIG, as a full disk would with ENOSPC:
+// the run ends at once with exit code 3, one line naming the file and the OS error, and a
+// summary.json that says io_error and how many rows are on disk.
+TEST_F(Cli, FailedWriteEndsTheRunWithExitCodeThreeAndSaysWhichFile) {
+  const fs::path out = FreshDir("write_error");
+  const fs::path log = out.string() + ".log";
+  const std::string scenario = TestScenario("short_push.yaml");
+  // About 760 rows of ~1.2 kB: the flush after row 500 succeeds, the writes after it do not.
+  constexpr rlim_t kLimit = 900000;
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, STDOUT_FILENO);
+    dup2(fd, STDERR_FILENO);
+    std::signal(SIGXFSZ, SIG_IGN);  // a write past the limit fails with EFBIG instead of killing
+    const rlimit limit{kLimit, kLimit};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    execl(kCli.c_str(), kCli.c_str(), "run", scenario.c_str(), "--out", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const std::string output = ReadFile(log);
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 3) << output;
+  const std::string message = "caravan: cannot write " + (out / "trajectory.csv").string() + ": " + std::strerror(EFBIG);
+  EXPECT_NE(output.find(message + "\n"), std::string::npos) << output;
+  EXPECT_EQ(output.find("completed"), std::string::npos) << output;
+  const auto s = nlohmann::json::parse(ReadFile(out / "summary.json"));
+  EXPECT_EQ(s["outcome"], "io_error");
+  EXPECT_EQ(s["io_error"], message.substr(std::strlen("caravan: ")));
+  // The run stopped soon after the error, and the rows it states are on disk, whole.
+  const long rows = s["rows"]["trajectory"].get<long>();
+  EXPECT_EQ(rows, 500);  // flushed every 500 rows
+  EXPECT_LT(s["plant_steps"].get<long>(), 1000);
+  EXPECT_EQ(s["rows"]["mpc"].get<long>() + 1, static_cast<long>(Lines(ReadFile(out / "mpc.csv")).size()));
+  std::istringstream in(ReadFile(out / "trajectory.csv"));
+  std::string header, line;
+  std::getline(in, header);
+  const auto columns = std::count(header.begin(), header.end(), ',');
+  for (long r = 0; r < rows; ++r) {
+    ASSERT_TRUE(std::getline(in, line)) << "row " << r + 1 << " of " << rows;
+    ASSERT_EQ(std::count(line.begin(), line.end(), ','), columns) << "row " << r + 1;
+  }
+  // And `caravan replay` refuses the folder.
+  const Result rep = RunCli({"replay", out.string()});
+  EXPECT_EQ(rep.exit_code, 2) << rep.out;
+  EXPECT_NE(rep.out.find("write error"), std::string::npos) << rep.out;
+}
+
+// A tiny scenario (0.1 s) for the tests that only need some run folder.
+std::string TinyScenario(const std::string& name) {
+  const fs::path yaml = FreshDir(name).string() + ".yaml";
+  std::ofstream(yaml) << "duration: 0.1\nrobots:\n"
+                         "  - {preset: laikago, handle: [1.2, 0, 0]}\n  - {preset: laikago, handle: [-1.2, 0, 0]}\n";
+  return yaml.string();
+}
+
+TEST_F(Cli, NonEmptyOutFolderIsRefusedAndNothingIsWritten) {
+  const fs::path out = FreshDir("not_empty");
+  fs::create_directories(out);
+  std::ofstream(out / "notes.txt") << "mine\n";
+  std::ofstream(out / "trajectory.csv") << "my own data\n";
+  const Result r = RunCli({"run", TinyScenario("not_empty_yaml"), "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("caravan: the run folder " + out.string() + " is not empty"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--overwrite"), std::string::npos) << r.out;
+  EXPECT_EQ(ReadFile(out / "notes.txt"), "mine\n");
+  EXPECT_EQ(ReadFile(out / "trajectory.csv"), "my own data\n");
+  for (const char* f : {"config.json", "mpc.csv", "summary.json", "summary.json.tmp"}) {
+    EXPECT_FALSE(fs::exists(out / f)) << f;
+  }
+  // A file where the folder should be is refused too.
+  const Result file = RunCli({"run", TinyScenario("not_empty_yaml"), "--out", (out / "notes.txt").string()});
+  EXPECT_EQ(file.exit_code, 2) << file.out;
+  EXPECT_EQ(ReadFile(out / "notes.txt"), "mine\n");
+}
+
+TEST_F(Cli, OverwriteReplacesOnlyTheRunFiles) {
+  const fs::path out = FreshDir("overwrite");
+  fs::create_directories(out);
+  const fs::path elsewhere = FreshDir("overwrite_target") / "kept.csv";
+  fs::create_directories(elsewhere.parent_path());
+  std::ofstream(elsewhere) << "kept\n";
+  std::ofstream(out / "notes.txt") << "mine\n";
+  fs::create_directories(out / "plots");
+  std::ofstream(out / "plots" / "fig5.svg") << "<svg/>\n";
+  std::ofstream(out / "trajectory.csv") << "stale\n";
+  std::ofstream(out / "summary.json") << "{\"outcome\": \"running\"}\n";
+  std::ofstream(out / "summary.json.tmp") << "half";
+  std::ofstream(out / "replay.html") << "old page";
+  fs::create_symlink(elsewhere, out / "mpc.csv");  // removing the link must leave its target alone
+  const Result r = RunCli({"run", TinyScenario("overwrite_yaml"), "--out", out.string(), "--overwrite"});
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(ReadFile(out / "notes.txt"), "mine\n");
+  EXPECT_EQ(ReadFile(out / "plots" / "fig5.svg"), "<svg/>\n");
+  EXPECT_EQ(ReadFile(elsewhere), "kept\n");
+  EXPECT_FALSE(fs::is_symlink(out / "mpc.csv"));
+  EXPECT_FALSE(fs::exists(out / "summary.json.tmp"));
+  EXPECT_NE(ReadFile(out / "replay.html"), "old page");
+  const auto s = nlohmann::json::parse(ReadFile(out / "summary.json"));
+  EXPECT_EQ(s["outcome"], "completed");
+  EXPECT_EQ(ReadFile(out / "trajectory.csv").rfind("t,payload.p.x,", 0), 0u);
+}
+
+// `caravan replay` refuses a folder whose run did not finish, naming why, unless --partial.
+TEST_F(Cli, ReplayRefusesAnUnfinishedRunFolderUnlessPartial) {
+  const fs::path done = FreshDir("replay_done");
+  ASSERT_EQ(RunCli({"run", TinyScenario("replay_yaml"), "--out", done.string(), "--overwrite"}).exit_code, 0);
+  const auto s = nlohmann::json::parse(ReadFile(done / "summary.json"));
+  EXPECT_EQ(s["rows"]["trajectory"], 101);
+  EXPECT_EQ(s["rows"]["mpc"], s["mpc_steps"]);
+  const Result ok = RunCli({"replay", done.string()});
+  EXPECT_TRUE(ok.exit_code == 0 || ok.exit_code == 1) << ok.out;
+  EXPECT_EQ(ok.out.find("not replaying"), std::string::npos) << ok.out;
+
+  auto copy = [&](const std::string& name) {
+    const fs::path dir = FreshDir(name);
+    fs::create_directories(dir);
+    for (const char* f : {"config.json", "trajectory.csv", "mpc.csv", "summary.json"}) fs::copy_file(done / f, dir / f);
+    return dir;
+  };
+  auto expect_refused = [&](const fs::path& dir, const std::string& why) {
+    const Result r = RunCli({"replay", dir.string()});
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+    EXPECT_NE(r.out.find("caravan: not replaying " + dir.string() + ": "), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(why), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("--partial"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(dir / "replay.html"));
+  };
+
+  // trajectory.csv cut: the last 10 rows and half of the one before are gone.
+  const fs::path cut = copy("replay_cut");
+  std::string traj = ReadFile(cut / "trajectory.csv");
+  for (int i = 0; i < 11; ++i) traj.resize(traj.rfind('\n', traj.size() - 2) + 1);
+  traj += "0.09,0.1";
+  std::ofstream(cut / "trajectory.csv", std::ios::binary | std::ios::trunc) << traj;
+  expect_refused(cut, "trajectory.csv has 90 complete rows, summary.json says 101");
+
+  const fs::path running = copy("replay_running");
+  std::ofstream(running / "summary.json", std::ios::trunc) << "{\"scenario\": \"x\", \"outcome\": \"running\"}\n";
+  expect_refused(running, "still running");
+
+  const fs::path missing = copy("replay_missing");
+  fs::remove(missing / "summary.json");
+  expect_refused(missing, "no summary.json");
+
+  // --partial replays what is there.
+  const Result partial = RunCli({"replay", cut.string(), "--partial"});
+  EXPECT_TRUE(partial.exit_code == 0 || partial.exit_code == 1) << partial.out;
+  EXPECT_NE(partial.out.find("partial"), std::string::npos) << partial.out;
+}
+
+TEST_F(Cli, HelpNamesTheExitCodes) {
+  const Result r = RunCli({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("3 a write to the run folder failed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("143 terminated (SIGTERM)"), std::string::npos) << r.out;
 }
 
 TEST_F(Cli, SchemaPrintsDocsScenarioMd) {

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -233,6 +235,73 @@ TEST(RunWriter, FailedRunNamesTheCheckTheBodyAndTheTime) {
   // The run stopped at the failure: the last row is the failing state.
   const auto traj = Lines(ReadFile(dir / "trajectory.csv"));
   EXPECT_NEAR(std::stod(SplitCsv(traj.back())[0]), summary.failure->time, 1e-9);
+}
+
+// An output that cannot take the header (trajectory.csv or mpc.csv is /dev/full, as on a full
+// disk) ends the run before it starts, with the file and the OS error named.
+TEST(RunWriter, AWriteToAFullDiskThrowsNamingTheFileAndTheOsError) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const Scenario scenario = LoadScenarioFile(TestScenario("short_push.yaml"));
+  for (const char* name : {"trajectory.csv", "mpc.csv"}) {
+    const fs::path dir = FreshDir(std::string("full_") + name);
+    fs::create_symlink("/dev/full", dir / name);
+    try {
+      RunWriter writer(dir.string(), scenario);
+      ADD_FAILURE() << "no error for " << name << " on /dev/full";
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()), "cannot write " + (dir / name).string() + ": " + std::strerror(ENOSPC));
+    }
+  }
+}
+
+TEST(RunWriter, ARunningSummaryComesFirstAndTheFinalOneStatesTheRows) {
+  const Scenario scenario = LoadScenarioFile(TestScenario("short_push.yaml"));
+  {
+    const fs::path dir = FreshDir("running");
+    RunWriter writer(dir.string(), scenario);
+    const auto s = nlohmann::json::parse(ReadFile(dir / "summary.json"));
+    EXPECT_EQ(s["outcome"], "running");
+    EXPECT_EQ(s["scenario"], "short_push");
+    EXPECT_FALSE(fs::exists(dir / "summary.json.tmp"));
+    EXPECT_FALSE(fs::exists(dir / "config.json.tmp"));
+  }
+  const fs::path dir = FreshDir("rows");
+  const RunSummary summary = RunInto(scenario, dir, 0.5);
+  const auto s = nlohmann::json::parse(ReadFile(dir / "summary.json"));
+  EXPECT_EQ(s["outcome"], "interrupted");
+  EXPECT_EQ(s["rows"]["trajectory"], 501);
+  EXPECT_EQ(s["rows"]["mpc"], summary.mpc_steps);
+  EXPECT_EQ(Lines(ReadFile(dir / "trajectory.csv")).size(), 1u + 501u);
+  EXPECT_EQ(static_cast<long>(Lines(ReadFile(dir / "mpc.csv")).size()), 1 + summary.mpc_steps);
+  EXPECT_FALSE(fs::exists(dir / "summary.json.tmp"));
+}
+
+TEST(RunWriter, UnfinishedRunReasonNamesWhatIsMissing) {
+  const Scenario scenario = LoadScenarioFile(TestScenario("short_push.yaml"));
+  const fs::path dir = FreshDir("unfinished");
+  RunInto(scenario, dir, 0.2);
+  EXPECT_EQ(UnfinishedRunReason(dir.string()), "");
+  const std::string summary = ReadFile(dir / "summary.json");
+  const std::string mpc = ReadFile(dir / "mpc.csv");
+
+  // A row more in mpc.csv than the summary states.
+  std::ofstream(dir / "mpc.csv", std::ios::app) << Lines(mpc).back() << "\n";
+  EXPECT_NE(UnfinishedRunReason(dir.string()).find("mpc.csv has"), std::string::npos);
+  std::ofstream(dir / "mpc.csv", std::ios::binary | std::ios::trunc) << mpc;
+
+  std::ofstream(dir / "summary.json", std::ios::trunc) << RunningSummaryToJson(scenario);
+  EXPECT_NE(UnfinishedRunReason(dir.string()).find("still running"), std::string::npos);
+  std::ofstream(dir / "summary.json", std::ios::trunc) << "{\"outcome\": \"io_error\", \"io_error\": \"cannot write x: y\"}";
+  EXPECT_NE(UnfinishedRunReason(dir.string()).find("write error (cannot write x: y)"), std::string::npos);
+  std::ofstream(dir / "summary.json", std::ios::trunc) << "{\"outcome\": ";
+  EXPECT_NE(UnfinishedRunReason(dir.string()).find("not valid JSON"), std::string::npos);
+  // A summary from before the rows were stated is taken as it is.
+  std::ofstream(dir / "summary.json", std::ios::trunc) << "{\"outcome\": \"completed\"}";
+  EXPECT_EQ(UnfinishedRunReason(dir.string()), "");
+  fs::remove(dir / "summary.json");
+  EXPECT_NE(UnfinishedRunReason(dir.string()).find("no summary.json"), std::string::npos);
+  std::ofstream(dir / "summary.json", std::ios::trunc) << summary;
+  EXPECT_EQ(UnfinishedRunReason(dir.string()), "");
 }
 
 TEST(RunWriter, DefaultRunDirectoryNamesTheScenarioAndAvoidsExistingFolders) {
