@@ -3,10 +3,12 @@
 // package-lock.json) into one minified script with esbuild, inlines it into src/index.html, and
 // optionally writes the result as a C++ source that caravan_io compiles in (so `caravan run` needs
 // no file next to the binary). The template keeps the marker @@CARAVAN_DATA@@ where
-// caravan::WriteReplay puts the run's data.
+// caravan::WriteReplay puts the run's data, and a Content-Security-Policy that lets only its own
+// inline script and style run (by their SHA-256 hashes).
 //
 //   node build.mjs --out build/replay_template.html [--cpp build/replay_template_data.cpp]
 import { spawnSync } from 'node:child_process';
+import crypto from 'node:crypto';
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -14,6 +16,39 @@ import { fileURLToPath } from 'node:url';
 const here = path.dirname(fileURLToPath(import.meta.url));
 const DATA_MARKER = '@@CARAVAN_DATA@@';
 const BUNDLE_MARKER = '/*@@CARAVAN_BUNDLE@@*/';
+const CSP_MARKER = '@@CARAVAN_CSP@@';
+
+// The page's Content-Security-Policy (issue 12, item 5), as a <meta> since replay.html is opened
+// from file:// where there are no headers and 'self' means nothing useful. Nothing loads by
+// default; scripts and styles run only when their text hashes to one of the page's own inline
+// <script> and <style> elements, so inline event handlers (onerror=...), injected <script>
+// elements, style attributes in markup, eval, remote scripts, images, fonts, frames and fetch()
+// are all refused; the page needs none of them (it draws with WebGL and 2D canvases, and its data
+// is inline), so images stay 'none' too rather than data:/blob:. WriteReplay fills only the JSON
+// data block, which is not script (its type is application/json), so the hashes computed here hold
+// for every page written from the template.
+// frame-ancestors, report-uri and sandbox are left out: a <meta> policy ignores them, with a
+// console error.
+function contentSecurityPolicy(html) {
+  const hashes = (re) => {
+    const list = [];
+    for (const m of html.matchAll(re)) list.push(`'sha256-${crypto.createHash('sha256').update(m[1], 'utf8').digest('base64')}'`);
+    return list;
+  };
+  // Inline classic scripts: <script> with no src and no type (or a JavaScript type).
+  const scripts = hashes(/<script(?![^>]*\b(?:src|type)=)[^>]*>([\s\S]*?)<\/script>/gi);
+  const styles = hashes(/<style[^>]*>([\s\S]*?)<\/style>/gi);
+  if (scripts.length !== 1) throw new Error(`the page must hold exactly one inline script, found ${scripts.length}`);
+  return [
+    "default-src 'none'",
+    `script-src ${scripts.join(' ')}`,
+    `style-src ${styles.length ? styles.join(' ') : "'none'"}`,
+    "img-src 'none'",
+    "connect-src 'none'",
+    "base-uri 'none'",
+    "form-action 'none'",
+  ].join('; ');
+}
 
 function parseArgs(argv) {
   const args = { out: null, cpp: null };
@@ -92,8 +127,16 @@ async function main() {
   js = js.replace(/<\/(script)/gi, '<\\/$1');
   const page = fs.readFileSync(path.join(here, 'src', 'index.html'), 'utf8');
   if (page.split(BUNDLE_MARKER).length !== 2) throw new Error(`src/index.html must hold ${BUNDLE_MARKER} once`);
-  const html = page.replace(BUNDLE_MARKER, () => js);
-  if (html.split(DATA_MARKER).length !== 2) throw new Error(`the template must hold ${DATA_MARKER} exactly once`);
+  const withScript = page.replace(BUNDLE_MARKER, () => js);
+  if (withScript.split(DATA_MARKER).length !== 2) throw new Error(`the template must hold ${DATA_MARKER} exactly once`);
+  if (withScript.split(CSP_MARKER).length !== 2) throw new Error(`src/index.html must hold ${CSP_MARKER} once`);
+  // The policy goes in the <head>, ahead of every script and style it covers.
+  const at = withScript.indexOf(CSP_MARKER);
+  const before = withScript.slice(0, at);
+  if (!before.includes('<head>') || /<(script|style)\b/i.test(before)) {
+    throw new Error(`${CSP_MARKER} must come in <head>, before any <script> or <style>`);
+  }
+  const html = withScript.replace(CSP_MARKER, () => contentSecurityPolicy(withScript));
   writeIfChanged(args.out, html);
   if (args.cpp) writeIfChanged(args.cpp, cppSource(html));
   console.log(`viewer: ${args.out} (${(html.length / 1024).toFixed(0)} KiB)`);

@@ -72,6 +72,29 @@ function statusText(run, t) {
   return parts.join('  |  ');
 }
 
+const OUTCOMES = ['completed', 'failed', 'interrupted'];
+
+// The legend: a coloured symbol and a label per entry, as DOM nodes (the labels hold robot names).
+function legendNodes(run) {
+  const entries = [
+    [PAYLOAD_COLOR, '\u25A0', 'payload'],
+    ...run.robots.map((rb, i) => [robotColor(i), '\u25A0', rb.label]),
+    ['#c9a100', '\u27F6', 'ground force'],
+    ['#00a5a5', '\u27F6', 'hand force on payload'],
+    [DISTURBANCE_COLOR, '\u27F6', 'disturbance'],
+    [null, '\u25EF', 'planned footholds'],
+  ];
+  const nodes = [];
+  entries.forEach(([color, symbol, label], k) => {
+    if (k > 0) nodes.push(document.createTextNode('\u00A0\u00A0 '));
+    const swatch = document.createElement('span');
+    swatch.textContent = symbol;
+    if (color) swatch.style.color = color;  // CSSOM, which the page's CSP allows (style attributes it does not)
+    nodes.push(swatch, document.createTextNode(` ${label}`));
+  });
+  return nodes;
+}
+
 function start() {
   let run;
   try {
@@ -80,20 +103,19 @@ function start() {
     showError(`Cannot read the run data: ${e.message}`);
     throw e;
   }
-  document.title = `Caravan replay: ${run.config.name ?? 'run'}`;
-  document.getElementById('title').textContent = run.config.name ?? 'Caravan run';
-  const outcome = run.summary?.outcome ?? 'no summary';
+  // Every string from the run (scenario and robot names, the description) goes into the page as
+  // text, never as markup: a name like <img onerror=...> must show as itself (issue 12, item 5).
+  const name = run.config.name == null ? null : String(run.config.name);
+  document.title = `Caravan replay: ${name ?? 'run'}`;
+  const title = document.getElementById('title');
+  title.textContent = name ?? 'Caravan run';
+  if (run.config.description != null) title.title = String(run.config.description);
+  const outcome = String(run.summary?.outcome ?? 'no summary');
   const outcomeEl = document.getElementById('outcome');
   outcomeEl.textContent = outcome;
-  outcomeEl.className = `outcome ${outcome}`;
-  document.getElementById('legend').innerHTML = [
-    `<span style="color:${PAYLOAD_COLOR}">&#9632;</span> payload`,
-    ...run.robots.map((rb, i) => `<span style="color:${robotColor(i)}">&#9632;</span> ${rb.label}`),
-    `<span style="color:#c9a100">&#10230;</span> ground force`,
-    `<span style="color:#00a5a5">&#10230;</span> hand force on payload`,
-    `<span style="color:${DISTURBANCE_COLOR}">&#10230;</span> disturbance`,
-    `<span>&#9711;</span> planned footholds`,
-  ].join('&nbsp;&nbsp; ');
+  outcomeEl.className = 'outcome';
+  if (OUTCOMES.includes(outcome)) outcomeEl.classList.add(outcome);
+  document.getElementById('legend').replaceChildren(...legendNodes(run));
 
   const view = document.getElementById('view');
   const scene = new Scene3D(view, run);

@@ -18,7 +18,7 @@ export class Player {
     this.slider.min = String(run.t0);
     this.slider.max = String(run.t1);
     this.slider.step = '0.001';
-    this.speedSelect.innerHTML = SPEEDS.map((s) => `<option value="${s}"${s === 1 ? ' selected' : ''}>${s}x</option>`).join('');
+    this.speedSelect.replaceChildren(...SPEEDS.map((s) => new Option(`${s}x`, String(s), s === 1, s === 1)));
     this.slider.addEventListener('input', () => this.seek(Number(this.slider.value)));
     this.button.addEventListener('click', () => { this.toggle(); this.button.blur(); });
     this.speedSelect.addEventListener('change', () => { this.setSpeed(Number(this.speedSelect.value)); this.speedSelect.blur(); });

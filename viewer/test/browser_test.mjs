@@ -3,7 +3,9 @@
 // downloaded). For a short push run (a real `caravan run` when the tool is built, else the
 // synthetic fixture) and a 3-robot run: the page loads from file:// with no network and no console
 // errors, the player seeks into the push, the WebGL canvas is not blank, and the scene holds one
-// body per robot. The screenshot is saved for the README.
+// body per robot. The screenshot is saved for the README. A run whose robot names, scenario name
+// and description are markup shows them as text and runs none of it, and the page's
+// Content-Security-Policy refuses inline handlers, injected scripts and any load (issue 12, item 5).
 //
 //   node browser_test.mjs --write-replay BIN --build-dir B --source-dir S --work DIR
 //                         [--chromium /usr/bin/chromium] [--screenshot OUT.png] [--caravan BIN]
@@ -115,7 +117,8 @@ after(async () => {
   await browser?.close();
 });
 
-// Opens a replay from disk with every non-file request blocked and recorded.
+// Opens a replay from disk with every non-file request blocked and recorded. Content-Security-
+// Policy violations are problems too (they show that the policy blocks something the page needs).
 async function openReplay(dir) {
   const context = await browser.newContext({ viewport: { width: 1440, height: 860 }, deviceScaleFactor: 1 });
   const page = await context.newPage();
@@ -123,6 +126,11 @@ async function openReplay(dir) {
   const network = [];
   page.on('console', (msg) => { if (msg.type() === 'error') problems.push(`console: ${msg.text()}`); });
   page.on('pageerror', (err) => problems.push(`page error: ${err.message}`));
+  await page.exposeFunction('__cspViolation', (v) => problems.push(`CSP violation: ${v}`));
+  await page.addInitScript(() => {
+    document.addEventListener('securitypolicyviolation',
+      (e) => window.__cspViolation(`${e.violatedDirective} blocked ${e.blockedURI || 'inline'} (${e.sample})`));
+  });
   await context.route('**/*', (route) => {
     const url = route.request().url();
     if (url.startsWith('file:')) return route.continue();
@@ -234,6 +242,123 @@ test('a failed run shows its failure from the failure time on', async () => {
     assert.equal(await failure.isVisible(), true);
     assert.match(await failure.textContent(), /^FAILED at /);
     assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+// Scenario strings that are markup, in the robot names, the scenario's name and its description:
+// shown as text, never parsed (issue 12, item 5). The scenario name cannot hold a slash (it names
+// the run folder), so the closing tags go into the robot names and the description.
+const MARKUP = {
+  name: '<img src=x onerror="window.__pwned=1"> <!-- push',
+  description: '</script><script>window.__pwned=2</script> <img src=x onerror="window.__pwned=3"> <!--',
+  robots: ['<img src=x onerror="window.__pwned=4">', '<script>window.__pwned=5</script></script><!--'],
+};
+
+// A push run whose scenario carries MARKUP: a real 0.3 s `caravan run` when the tool is built (the
+// strings go through the scenario loader and config.json), else the synthetic push run with
+// MARKUP written into its config.json.
+function markupRun() {
+  const out = path.join(args.work, 'markup');
+  fs.rmSync(out, { recursive: true, force: true });
+  const caravan = findCaravan();
+  const scenario = path.join(args.sourceDir, 'scenarios', 'push.yaml');
+  if (caravan && fs.existsSync(scenario)) {
+    // JSON strings are YAML double-quoted scalars.
+    let yaml = fs.readFileSync(scenario, 'utf8')
+      .replace(/^name:.*$/m, `name: ${JSON.stringify(MARKUP.name)}`)
+      .replace(/^description:.*(\n[ \t]+.*)*/m, `description: ${JSON.stringify(MARKUP.description)}`)
+      .replace(/^duration:.*$/m, 'duration: 0.3');
+    let i = 0;
+    yaml = yaml.replace(/^(\s*- \{)(preset:)/gm, (_, a, b) => `${a}name: ${JSON.stringify(MARKUP.robots[i++])}, ${b}`);
+    assert.equal(i, MARKUP.robots.length, 'push.yaml has two robots written as {preset: ...}');
+    const file = path.join(args.work, 'markup.yaml');
+    fs.writeFileSync(file, yaml);
+    const r = run(caravan, ['run', file, '--out', out], { timeout: 480000 });
+    assert.ok(fs.existsSync(path.join(out, 'trajectory.csv')), `caravan run ${file} failed (exit ${r.status}):\n${r.stdout}\n${r.stderr}`);
+  } else {
+    fs.cpSync(path.join(args.work, 'fixtures', 'push2'), out, { recursive: true });
+    const config = JSON.parse(fs.readFileSync(path.join(out, 'config.json'), 'utf8'));
+    config.name = MARKUP.name;
+    config.description = MARKUP.description;
+    config.robots.forEach((r, k) => { r.name = MARKUP.robots[k]; });
+    fs.writeFileSync(path.join(out, 'config.json'), JSON.stringify(config, null, 2));
+  }
+  const config = JSON.parse(fs.readFileSync(path.join(out, 'config.json'), 'utf8'));
+  assert.equal(config.name, MARKUP.name, 'config.json keeps the scenario name');
+  assert.deepEqual(config.robots.map((r) => r.name), MARKUP.robots, 'config.json keeps the robot names');
+  const w = run(args.writeReplay, [out]);
+  assert.equal(w.status, 0, `WriteReplay failed: ${w.stderr}`);
+  return out;
+}
+
+// Lets image loads fail (and their onerror handlers run, if any were created) before looking.
+const settle = (page) => page.evaluate(() => new Promise((r) => setTimeout(() => requestAnimationFrame(() => r()), 300)));
+
+test('names and descriptions that are markup are shown as text and run nothing', async () => {
+  const dir = markupRun();
+  const { context, page, problems, network } = await openReplay(dir);
+  try {
+    await page.evaluate(() => window.caravanReplay.seek(window.caravanReplay.t1));
+    await settle(page);
+    const seen = await page.evaluate(() => ({
+      pwned: window.__pwned,
+      images: document.querySelectorAll('img').length,
+      scripts: Array.from(document.scripts, (s) => s.id || s.type || 'script'),
+      handlers: Array.from(document.querySelectorAll('*')).filter((el) => Array.from(el.attributes).some((a) => /^on/i.test(a.name))).length,
+      title: document.getElementById('title').textContent,
+      titleTip: document.getElementById('title').title,
+      documentTitle: document.title,
+      legend: document.getElementById('legend').textContent,
+      status: document.getElementById('status').textContent,
+      names: window.caravanReplay.run.robots.map((r) => r.label),
+    }));
+    assert.equal(seen.pwned, undefined, 'a script from the scenario ran');
+    assert.equal(seen.images, 0, 'the data made <img> elements');
+    assert.deepEqual(seen.scripts, ['caravan-data', 'script'], 'the data made <script> elements');
+    assert.equal(seen.handlers, 0, 'the data made elements with event handler attributes');
+    assert.equal(seen.title, MARKUP.name);
+    assert.equal(seen.titleTip, MARKUP.description);
+    assert.equal(seen.documentTitle, `Caravan replay: ${MARKUP.name}`);
+    for (const name of MARKUP.robots) assert.ok(seen.legend.includes(name), `legend ${JSON.stringify(seen.legend)} lacks ${name}`);
+    assert.deepEqual(seen.names, MARKUP.robots.map((n, k) => `robot${k + 1} (${n})`));
+    assert.deepEqual(network, []);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
+
+// Defence in depth: even markup that did reach the DOM could not run, load or send anything.
+test('the page policy blocks inline handlers, injected scripts and remote loads', async () => {
+  const { context, page, problems, network } = await openReplay(runs.team3);
+  try {
+    const csp = await page.evaluate(() => document.querySelector('meta[http-equiv="Content-Security-Policy"]')?.content ?? null);
+    assert.ok(csp, 'replay.html has no Content-Security-Policy <meta>');
+    assert.match(csp, /default-src 'none'/);
+    assert.match(csp, /script-src 'sha256-[A-Za-z0-9+/]+=*'(;|$)/);
+    assert.doesNotMatch(csp, /unsafe-inline|unsafe-eval|unsafe-hashes/);
+    assert.match(csp, /connect-src 'none'/);
+    await page.evaluate(() => {
+      const box = document.createElement('div');
+      box.innerHTML = '<img src="data:," onerror="window.__pwned=11"><img src="https://example.com/x.png">';
+      document.body.append(box);
+      const s = document.createElement('script');
+      s.textContent = 'window.__pwned = 12';
+      document.body.append(s);
+      fetch('https://example.com/').catch(() => {});
+    });
+    await settle(page);
+    assert.equal(await page.evaluate(() => window.__pwned), undefined);
+    assert.deepEqual(network, [], 'the policy let the page ask for the network');
+    // The violations this provoked, and nothing else.
+    const blocked = problems.filter((p) => p.startsWith('CSP violation')).map((p) => p.replace(/ \(.*$/, ''));
+    assert.ok(blocked.some((p) => /script-src.* blocked inline/.test(p)), `no script-src violation: ${blocked}`);
+    assert.ok(blocked.some((p) => /img-src.* blocked https:/.test(p)), `no img-src violation: ${blocked}`);
+    assert.ok(blocked.some((p) => /connect-src.* blocked https:/.test(p)), `no connect-src violation: ${blocked}`);
+    const other = problems.filter((p) => !/Content Security Policy|CSP violation|Failed to fetch/i.test(p));
+    assert.deepEqual(other, []);
   } finally {
     await context.close();
   }
