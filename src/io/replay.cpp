@@ -43,10 +43,12 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 #if !defined(CARAVAN_REPLAY_TEMPLATE_EMBEDDED)
 // Used when the library was built without node (no viewer): the data is still embedded, and the
-// page says how to get the 3D replay.
+// page says how to get the 3D replay. It runs no script and loads nothing (its policy says so).
 constexpr std::string_view kFallbackTemplate = R"html(<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>Caravan replay (no viewer)</title></head>
-<body style="font-family:sans-serif;max-width:46em;margin:2em auto">
+<html lang="en"><head><meta charset="utf-8">
+<meta http-equiv="Content-Security-Policy" content="default-src 'none'; script-src 'none'; connect-src 'none'; base-uri 'none'; form-action 'none'">
+<title>Caravan replay (no viewer)</title></head>
+<body>
 <h1>Caravan replay</h1>
 <p>This library was built without the viewer (node and npm were not found), so this page holds the
 run's data but no 3D replay. Install them (<code>scripts/setup</code>), rebuild, and run

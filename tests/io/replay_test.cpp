@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -249,6 +250,141 @@ TEST(Replay, ScriptEndingTextInTheConfigCannotBreakThePage) {
   EXPECT_EQ(EmbeddedData(html)["config"]["name"], "evil </script><script>alert(1)</script> & <!-- name");
   tinyxml2::XMLDocument doc;
   EXPECT_EQ(doc.LoadFile((dir / "fig5.svg").string().c_str()), tinyxml2::XML_SUCCESS) << doc.ErrorStr();
+}
+
+// SHA-256 (FIPS 180-4), for checking the page's Content-Security-Policy against its script.
+std::string Sha256Base64(const std::string& text) {
+  static constexpr std::uint32_t k[64] = {
+      0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5, 0xd807aa98,
+      0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786,
+      0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da, 0x983e5152, 0xa831c66d, 0xb00327c8,
+      0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13,
+      0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819,
+      0xd6990624, 0xf40e3585, 0x106aa070, 0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a,
+      0x5b9cca4f, 0x682e6ff3, 0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7,
+      0xc67178f2};
+  std::uint32_t h[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
+  std::string m = text;
+  const std::uint64_t bits = static_cast<std::uint64_t>(text.size()) * 8;
+  m += static_cast<char>(0x80);
+  while (m.size() % 64 != 56) m += '\0';
+  for (int i = 7; i >= 0; --i) m += static_cast<char>((bits >> (8 * i)) & 0xff);
+  const auto rotr = [](std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); };
+  for (std::size_t block = 0; block < m.size(); block += 64) {
+    std::uint32_t w[64];
+    for (int i = 0; i < 16; ++i) {
+      w[i] = 0;
+      for (int b = 0; b < 4; ++b) w[i] = (w[i] << 8) | static_cast<unsigned char>(m[block + 4 * i + b]);
+    }
+    for (int i = 16; i < 64; ++i) {
+      const std::uint32_t s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
+      const std::uint32_t s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
+      w[i] = w[i - 16] + s0 + w[i - 7] + s1;
+    }
+    std::uint32_t a = h[0], b = h[1], c = h[2], d = h[3], e = h[4], f = h[5], g = h[6], hh = h[7];
+    for (int i = 0; i < 64; ++i) {
+      const std::uint32_t t1 = hh + (rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25)) + ((e & f) ^ (~e & g)) + k[i] + w[i];
+      const std::uint32_t t2 = (rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22)) + ((a & b) ^ (a & c) ^ (b & c));
+      hh = g, g = f, f = e, e = d + t1, d = c, c = b, b = a, a = t1 + t2;
+    }
+    h[0] += a, h[1] += b, h[2] += c, h[3] += d, h[4] += e, h[5] += f, h[6] += g, h[7] += hh;
+  }
+  std::string digest;
+  for (const std::uint32_t x : h) {
+    for (int i = 3; i >= 0; --i) digest += static_cast<char>((x >> (8 * i)) & 0xff);
+  }
+  static constexpr char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < digest.size(); i += 3) {
+    std::uint32_t v = static_cast<unsigned char>(digest[i]) << 16;
+    if (i + 1 < digest.size()) v |= static_cast<unsigned char>(digest[i + 1]) << 8;
+    if (i + 2 < digest.size()) v |= static_cast<unsigned char>(digest[i + 2]);
+    out += kB64[(v >> 18) & 63];
+    out += kB64[(v >> 12) & 63];
+    out += i + 1 < digest.size() ? kB64[(v >> 6) & 63] : '=';
+    out += i + 2 < digest.size() ? kB64[v & 63] : '=';
+  }
+  return out;
+}
+
+std::size_t Count(const std::string& s, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST(Replay, Sha256OfTheTestIsRight) {
+  EXPECT_EQ(Sha256Base64(""), "47DEQpj8HBSa+/TImW+5JCeuQeRkm5NMpJWZG3hSuFU=");
+  EXPECT_EQ(Sha256Base64("abc"), "ungWv48Bz+pBQUDeXa4iI7ADYaOWF3qctBD/YfIAFa0=");
+  EXPECT_EQ(Sha256Base64(std::string(1000, 'a')), "Qe3s5C1j6Nm/UVqbppMuHCDLyfWl0TRkWttdsblzfqM=");
+}
+
+// Robot names, the scenario name and the description reach the page only inside the JSON data
+// block, where no '<' is left: nothing in them can end the block, open a comment or add markup
+// (issue 12, item 5). What the page then does with them is viewer/test/browser_test.mjs's part.
+TEST(Replay, MarkupInRobotNamesAndTheDescriptionStaysInsideTheDataBlock) {
+  const fs::path dir = FreshDir("escape_robots");
+  WriteSmallRun(dir, "<img src=x onerror=\"window.__pwned=1\"> <!--");
+  json config = SmallConfig("<img src=x onerror=\"window.__pwned=1\"> <!--");
+  const std::vector<std::string> names = {"</script><script>alert(1)</script>", "<!--<script>alert(2)</script>--> </SCRIPT >"};
+  config["robots"][0]["name"] = names[0];
+  config["robots"][1]["name"] = names[1];
+  config["description"] = "</script><script>alert(3)</script> <img src=x onerror=alert(4)>";
+  WriteText(dir / "config.json", config.dump(2));
+  ASSERT_EQ(WriteReplay(dir.string()), "");
+  const std::string html = ReadText(dir / "replay.html");
+
+  const std::string open = "<script id=\"caravan-data\" type=\"application/json\">";
+  const std::size_t a = html.find(open);
+  ASSERT_NE(a, std::string::npos);
+  const std::size_t b = html.find("</script>", a);
+  ASSERT_NE(b, std::string::npos);
+  const std::string block = html.substr(a + open.size(), b - a - open.size());
+  EXPECT_EQ(block.find('<'), std::string::npos) << "a '<' from the data is in the page as markup";
+  // Two scripts (the data and the viewer) and two ends, whatever the data holds.
+  EXPECT_EQ(Count(html, "<script"), 2U);
+  EXPECT_EQ(Count(html, "</script"), 2U);
+  EXPECT_EQ(Count(html, "<img"), 0U);
+
+  const json data = EmbeddedData(html);
+  EXPECT_EQ(data["config"]["robots"][0]["name"], names[0]);
+  EXPECT_EQ(data["config"]["robots"][1]["name"], names[1]);
+  EXPECT_EQ(data["config"]["description"], config["description"]);
+  EXPECT_EQ(data["config"]["name"], config["name"]);
+}
+
+// The page carries a Content-Security-Policy ahead of its scripts that runs only its own script,
+// named by hash (so inline event handlers and injected scripts are refused), and loads nothing.
+TEST(Replay, PagePolicyRunsOnlyItsOwnScriptAndLoadsNothing) {
+  const fs::path dir = FreshDir("policy");
+  WriteSmallRun(dir, "evil </script><script>alert(1)</script>");
+  ASSERT_EQ(WriteReplay(dir.string()), "");
+  const std::string html = ReadText(dir / "replay.html");
+  const std::string meta = "<meta http-equiv=\"Content-Security-Policy\" content=\"";
+  const std::size_t at = html.find(meta);
+  ASSERT_NE(at, std::string::npos) << "replay.html has no Content-Security-Policy";
+  EXPECT_LT(at, html.find("<script")) << "the policy must come before the scripts it covers";
+  EXPECT_LT(at, html.find("<style")) << "the policy must come before the style it covers";
+  const std::size_t end = html.find('"', at + meta.size());
+  ASSERT_NE(end, std::string::npos);
+  const std::string csp = html.substr(at + meta.size(), end - at - meta.size());
+  EXPECT_NE(csp.find("default-src 'none'"), std::string::npos) << csp;
+  EXPECT_NE(csp.find("connect-src 'none'"), std::string::npos) << csp;
+  EXPECT_EQ(csp.find("unsafe-"), std::string::npos) << csp;
+  EXPECT_EQ(csp.find('*'), std::string::npos) << csp;
+  EXPECT_EQ(csp.find("http"), std::string::npos) << csp;
+  if (html.find("caravanReplay") == std::string::npos) GTEST_SKIP() << "built without the viewer (no node)";
+
+  // script-src names exactly the hash of the viewer's script, as written.
+  const std::string open = "<script>";
+  const std::size_t s = html.find(open);
+  ASSERT_NE(s, std::string::npos);
+  const std::size_t e = html.find("</script>", s);
+  const std::string script = html.substr(s + open.size(), e - s - open.size());
+  const std::size_t src = csp.find("script-src ");
+  ASSERT_NE(src, std::string::npos) << csp;
+  const std::string sources = csp.substr(src, csp.find(';', src) - src);
+  EXPECT_EQ(sources, "script-src 'sha256-" + Sha256Base64(script) + "'");
 }
 
 TEST(Replay, InterruptedRunWithoutSummaryAndWithACutLastLineStillReplays) {
