@@ -1,5 +1,6 @@
 #include "caravan/mpc/mpc.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <optional>
 #include <cmath>
@@ -13,10 +14,11 @@ namespace {
 inline size_t Z(int i) { return static_cast<size_t>(i); }
 using Clock = std::chrono::steady_clock;
 
-bool StateFinite(const TeamState& x) {
+// Finite, with every quaternion within Mpc::kQuaternionNormTolerance of unit norm.
+bool StateValid(const TeamState& x) {
   for (const auto& b : x) {
     if (!b.p.allFinite() || !b.q.coeffs().allFinite() || !b.v.allFinite() || !b.w.allFinite()) return false;
-    if (std::abs(b.q.norm() - 1.0) > 1e-3) return false;
+    if (!(std::abs(b.q.norm() - 1.0) <= Mpc::kQuaternionNormTolerance)) return false;
   }
   return true;
 }
@@ -33,8 +35,10 @@ class MpcProblem {
   CommandSchedule commands;
   MpcSettings settings;
   PlanarPose anchor;   ///< payload reference at the last step time
-  bool initialized = false;
+  bool initialized = false;  ///< there is a warm start (false before the first Step and after Reset)
+  bool stepped = false;      ///< a step was accepted: t_prev is its time (Reset keeps it)
   double t_prev = 0.0;
+  TeamState measured;        ///< the accepted measurement, quaternions normalized
   std::vector<ContactFlags> samples;  ///< scratch for gait sampling
   std::optional<VelocityCommand> pending_command;  ///< SetCommand, applied at the next Step
   std::optional<Terrain> pending_terrain;          ///< SetTerrain, moved in at the next Step
@@ -42,7 +46,10 @@ class MpcProblem {
 
 std::string MpcSettings::Validate() const {
   if (auto e = ocp.Validate(); !e.empty()) return e;
-  return sqp.Validate();
+  if (auto e = sqp.Validate(); !e.empty()) return e;
+  if (!(reinit_position > 0.0)) return "mpc.reinit_position must be positive (+inf disables re-initialization)";
+  if (!(reinit_angle > 0.0)) return "mpc.reinit_angle must be positive (+inf disables re-initialization)";
+  return {};
 }
 
 const TeamInput& MpcPlan::InputAt(double time) const {
@@ -71,6 +78,7 @@ Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits,
   p.ocp.AllocateIterate(p.it);
   p.ocp.AllocateIterate(p.backup);
   p.samples.resize(Z(settings.ocp.horizon + 2));
+  p.measured.assign(Z(team.num_robots() + 1), BodyState{});
   p.commands.reserve(std::max<size_t>(p.commands.size(), 1));
   const int N = settings.ocp.horizon, R = team.num_robots();
   plan_.x.assign(Z(N + 1), TeamState(Z(R + 1)));
@@ -94,13 +102,22 @@ void Mpc::ChangeGait(int robot, const Gait& gait, double time) {
   GaitSchedule& schedule = p.gaits[Z(robot - 1)];
   // Keep the schedule bounded: segments that ended before the previous step's first sample are
   // never queried again (later queries, Last* included, are unchanged by the drop).
-  if (p.initialized) schedule.DropSegmentsBefore(p.t_prev - 2.0 * p.settings.ocp.dt);
+  if (p.stepped) schedule.DropSegmentsBefore(p.t_prev - 2.0 * p.settings.ocp.dt);
   schedule.ChangeGait(time, gait);
 }
 
 void Mpc::SetTerrain(Terrain terrain) {
   terrain.Validate();
   problem_->pending_terrain = std::move(terrain);
+}
+
+void Mpc::Reset() {
+  MpcProblem& p = *problem_;
+  p.initialized = false;
+  // The merit weight nu and the QP back-end's state carry over between steps: start them afresh,
+  // as the constructor does, so that the next Step is the same as a new controller's first.
+  p.sqp = SqpSolver{};
+  p.sqp.Setup(p.ocp, p.settings.sqp);
 }
 
 const GaitSchedule& Mpc::gait(int robot) const { return problem_->gaits.at(Z(robot - 1)); }
@@ -146,10 +163,12 @@ void ColdStart(MpcProblem& p, const TeamState& measured) {
   }
 }
 
-// Shift the plan by `shift` stages (the warm start of real-time iteration).
+// Shift the plan by `shift` stages (the warm start of real-time iteration); beyond the horizon
+// every stage holds the last one.
 void Shift(MpcProblem& p, int shift) {
   const int N = p.ocp.horizon();
   if (shift <= 0) return;
+  shift = std::min(shift, N);
   for (int k = 0; k <= N; ++k) {
     const int src = std::min(k + shift, N);
     if (src != k) p.it.x[Z(k)] = p.it.x[Z(src)];
@@ -158,6 +177,12 @@ void Shift(MpcProblem& p, int shift) {
     const int src = std::min(k + shift, N - 1);
     if (src != k) p.it.u[Z(k)] = p.it.u[Z(src)];
   }
+}
+
+// The number of shooting intervals in `elapsed` >= 0 seconds, saturated (no overflow on long gaps).
+int Intervals(double elapsed, double dt, int horizon) {
+  const double n = elapsed / dt;
+  return n >= horizon ? horizon : static_cast<int>(std::lround(n));
 }
 
 }  // namespace
@@ -172,15 +197,28 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   const int N = os.horizon, R = team.num_robots();
   stats_ = MpcStats{};
 
+  // Arguments. A rejected call returns before anything is changed.
+  if (!std::isfinite(time) || (p.stepped && time < p.t_prev)) {
+    stats_.status = SqpStatus::kInvalidTime;
+    stats_.used_previous_plan = true;
+    return plan_;
+  }
   bool feet_ok = static_cast<int>(measured_feet_W.size()) == R;
   for (const auto& feet : measured_feet_W) {
     for (const auto& f : feet) feet_ok = feet_ok && f.allFinite();
   }
-  if (static_cast<int>(measured.size()) != R + 1 || !StateFinite(measured) || !feet_ok) {
+  if (static_cast<int>(measured.size()) != R + 1 || !StateValid(measured) || !feet_ok) {
     stats_.status = SqpStatus::kInvalidInput;
     stats_.used_previous_plan = true;
     return plan_;
   }
+  p.measured = measured;  // same size: no allocation
+  // Near-unit quaternions are normalized; unit ones (to rounding) are used as they are, so that
+  // normalizing is idempotent and a unit measurement is x_0 bit for bit.
+  for (BodyState& b : p.measured) {
+    if (std::abs(b.q.squaredNorm() - 1.0) > 1e-14) b.q.normalize();
+  }
+  const TeamState& m = p.measured;
 
   // Run-time changes since the last step.
   if (p.pending_terrain) {
@@ -194,11 +232,29 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     for (int k = 0; k <= N; ++k) ocp.contacts()[Z(k)][Z(i)] = p.samples[Z(k + 1)];
   }
 
-  // Payload reference: advance the anchor by the command, keep it on a leash to the measurement.
+  // Warm start: the previous plan shifted by the elapsed number of shooting intervals. Its stage 0
+  // is then the previous plan's prediction of the measurement; far from it, the warm start is
+  // dropped for a cold start (its QPs would linearize too far from the solution and fail).
   const bool first = !p.initialized;
-  if (first) {
-    p.anchor.xy = measured[0].p.head<2>();
-    p.anchor.yaw = Yaw(measured[0].q);
+  if (!first) {
+    Shift(p, Intervals(time - p.t_prev, os.dt, N));
+    for (int b = 0; b <= R; ++b) {
+      const BodyState& predicted = p.it.x[0][Z(b)];
+      stats_.prediction_error_position =
+          std::max(stats_.prediction_error_position, (m[Z(b)].p - predicted.p).norm());
+      stats_.prediction_error_angle =
+          std::max(stats_.prediction_error_angle, m[Z(b)].q.angularDistance(predicted.q));  // sign-invariant
+    }
+    // Written so that a NaN prediction (a diverged plan) also re-initializes.
+    stats_.reinitialized = !(stats_.prediction_error_position <= p.settings.reinit_position &&
+                             stats_.prediction_error_angle <= p.settings.reinit_angle);
+  }
+  const bool cold = first || stats_.reinitialized;
+
+  // Payload reference: advance the anchor by the command, keep it on a leash to the measurement.
+  if (cold) {
+    p.anchor.xy = m[0].p.head<2>();
+    p.anchor.yaw = Yaw(m[0].q);
   } else if (time > p.t_prev) {
     p.anchor = IntegrateCommand(p.anchor, CommandAt(p.commands, p.t_prev), time - p.t_prev);
   }
@@ -209,25 +265,20 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     p.pending_command.reset();
   }
   if (os.reference_leash > 0.0) {
-    const Vec2 d = p.anchor.xy - measured[0].p.head<2>();
-    if (d.norm() > os.reference_leash) p.anchor.xy = measured[0].p.head<2>() + d.normalized() * os.reference_leash;
+    const Vec2 d = p.anchor.xy - m[0].p.head<2>();
+    if (d.norm() > os.reference_leash) p.anchor.xy = m[0].p.head<2>() + d.normalized() * os.reference_leash;
   }
   ComputeReferences(team, ocp.terrain(), os, p.commands, time, p.anchor, ocp.references());
 
-  // Warm start: the previous plan shifted by the elapsed number of shooting intervals.
-  if (first) {
-    ColdStart(p, measured);
-  } else {
-    Shift(p, static_cast<int>(std::lround((time - p.t_prev) / os.dt)));
-  }
+  if (cold) ColdStart(p, m);
   // (1b) with the measured quaternions' signs aligned to the warm start (paper §IV-A).
   for (int b = 0; b <= R; ++b) {
-    BodyState m = measured[Z(b)];
-    if ((QuatToWxyz(p.it.x[0][Z(b)].q) - QuatToWxyz(m.q)).squaredNorm() >
-        (QuatToWxyz(p.it.x[0][Z(b)].q) + QuatToWxyz(m.q)).squaredNorm()) {
-      m.q.coeffs() = -m.q.coeffs();
+    BodyState mb = m[Z(b)];
+    if ((QuatToWxyz(p.it.x[0][Z(b)].q) - QuatToWxyz(mb.q)).squaredNorm() >
+        (QuatToWxyz(p.it.x[0][Z(b)].q) + QuatToWxyz(mb.q)).squaredNorm()) {
+      mb.q.coeffs() = -mb.q.coeffs();
     }
-    p.it.x[0][Z(b)] = m;
+    p.it.x[0][Z(b)] = mb;
   }
   // p_{-1,f}: the measured feet.
   for (int i = 0; i < R; ++i) {
@@ -236,8 +287,8 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   ocp.RollOutFeet(p.it);
   p.backup = p.it;  // no allocation: same shapes
 
-  const int iters = first ? p.settings.sqp.max_iterations_first : p.settings.sqp.max_iterations;
-  const SqpStats s = p.sqp.Solve(ocp, p.it, iters, first || p.settings.sqp.rti_line_search);
+  const int iters = cold ? p.settings.sqp.max_iterations_first : p.settings.sqp.max_iterations;
+  const SqpStats s = p.sqp.Solve(ocp, p.it, iters, cold || p.settings.sqp.rti_line_search);
   stats_.status = s.status;
   stats_.iterations = s.iterations;
   stats_.cost = s.cost;
@@ -253,6 +304,7 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     stats_.used_previous_plan = true;
   }
   p.initialized = true;
+  p.stepped = true;
   p.t_prev = time;
 
   // The plan.

@@ -37,6 +37,7 @@ const char* ToString(SqpStatus status) {
     case SqpStatus::kQpFailed: return "qp_failed";
     case SqpStatus::kNonFinite: return "non_finite";
     case SqpStatus::kInvalidInput: return "invalid_input";
+    case SqpStatus::kInvalidTime: return "invalid_time";
   }
   return "unknown";
 }

@@ -20,6 +20,18 @@ namespace caravan {
 struct MpcSettings {
   OcpSettings ocp;
   SqpSettings sqp;
+  /// Re-initialization (see Mpc::Step): the warm start is replaced by a cold start from the
+  /// measurement when, for some body (payload or robot), the measured position is more than
+  /// `reinit_position` [m] from the warm start's prediction of it, or the measured orientation more
+  /// than `reinit_angle` [rad] from it. The prediction is the previous plan at the current time
+  /// (its stage 1 after a one-interval step), i.e. stage 0 of the shifted warm start. +inf disables.
+  /// Both must be positive. The defaults lie well above what a tracking team sees -- over the
+  /// shipped scenarios (push, ditches, ramp, gaits, teams of 3 and 4) the largest prediction errors
+  /// are 2.6 cm and 0.25 rad (a robot's orientation on the ramp and the ditches) -- and well below
+  /// the metre-sized jumps (estimator resets, relocalization) that the warm start cannot absorb.
+  /// Not (yet) exposed in scenario files.
+  double reinit_position = 0.25;
+  double reinit_angle = 0.8;
   std::string Validate() const;
 };
 
@@ -56,8 +68,17 @@ struct MpcStats {
   double time_qp_ms = 0.0;
   double time_line_search_ms = 0.0;
   double time_total_ms = 0.0;
-  bool used_previous_plan = false;  ///< true when the step failed and the shifted plan was returned
+  bool used_previous_plan = false;  ///< true when the step failed and the shifted plan was returned,
+                                    ///< or Step rejected its arguments and returned the previous plan
   int qp_dense_fallbacks = 0;       ///< QP stages solved without the block pattern (0 unless a bug)
+  /// The warm start was dropped for a cold start from the measurement, because the measurement was
+  /// far from its prediction (MpcSettings::reinit_position, reinit_angle). False on the first step
+  /// and after Reset(), which are cold starts anyway.
+  bool reinitialized = false;
+  /// Largest distance over the bodies between the measurement and the warm start's prediction of
+  /// it, in position [m] and orientation [rad] (0 on cold starts: nothing was predicted).
+  double prediction_error_position = 0.0;
+  double prediction_error_angle = 0.0;
 };
 
 class MpcProblem;  // the multiple-shooting problem and SQP workspace (ocp/, sqp/)
@@ -71,10 +92,36 @@ class Mpc {
   Mpc(const Mpc&) = delete;
   Mpc& operator=(const Mpc&) = delete;
 
+  /// Measured quaternions q with | |q| - 1 | <= kQuaternionNormTolerance are normalized before use
+  /// (estimators drift off the unit sphere); farther ones are rejected with kInvalidInput.
+  static constexpr double kQuaternionNormTolerance = 1e-2;
+
   /// One control step at `time` from the measured team state and each robot's measured foot positions
   /// (world; for stance feet these are p_{-1,f}). Returns the plan; statistics in stats().
+  ///
+  /// Arguments are checked first, and a rejected call changes nothing: it returns the previous plan
+  /// with stats().used_previous_plan set, and the next accepted call behaves exactly as if the
+  /// rejected one had never been made (pending SetCommand / SetTerrain stay pending).
+  ///  - kInvalidTime: `time` is not finite, or earlier than the last accepted step's time (equal is
+  ///    accepted: a re-solve at the same time).
+  ///  - kInvalidInput: the state or the feet have the wrong size or a non-finite entry, or a
+  ///    quaternion's norm is more than kQuaternionNormTolerance from 1.
+  /// An accepted step warm starts from the previous plan shifted by the elapsed time, unless the
+  /// measurement is far from that plan's prediction (MpcSettings::reinit_position, reinit_angle):
+  /// then it re-initializes -- a cold start from the measurement, solved and re-anchored like the
+  /// first step (max_iterations_first, with the line search), reported in stats().reinitialized.
   const MpcPlan& Step(double time, const TeamState& measured,
                       const std::vector<std::array<Vec3, kNumFeet>>& measured_feet_W);
+
+  /// Forgets the warm start: the next Step() is a cold start, solved exactly as a newly constructed
+  /// controller's first Step() (same iterations, line search, merit weight, payload reference
+  /// anchored at the measurement). Keeps what the caller configured: the team, the settings, the
+  /// terrain (incl. SetTerrain), the gait schedules (incl. ChangeGait), the commands (incl.
+  /// SetCommand; pending ones stay pending), and the time of the last accepted step -- the gait
+  /// schedules are in absolute time, so later steps must still not go back in time (construct a new
+  /// controller to restart the clock). The returned plan() and stats() stay until the next Step().
+  /// Not real-time: it re-creates the SQP workspace (allocates).
+  void Reset();
 
   /// Steering at run time. Each call takes effect at the next Step() and keeps the warm start.
 

@@ -88,7 +88,7 @@ enum class RunOutcome { kCompleted, kFailed, kInterrupted };
 /// "completed", "failed", "interrupted".
 const char* ToString(RunOutcome outcome);
 
-inline constexpr int kNumSqpStatuses = static_cast<int>(SqpStatus::kInvalidInput) + 1;
+inline constexpr int kNumSqpStatuses = static_cast<int>(SqpStatus::kInvalidTime) + 1;
 
 struct RunSummary {
   RunOutcome outcome = RunOutcome::kCompleted;

@@ -17,7 +17,10 @@ enum class SqpStatus {
   kLineSearchFailed,  ///< no step decreased the merit function; the iterate is unchanged
   kQpFailed,          ///< the QP back-end failed even after regularization
   kNonFinite,         ///< a NaN or Inf appeared in the problem data or the step
-  kInvalidInput,      ///< the measured state or foot positions were not finite
+  kInvalidInput,      ///< the measured state or foot positions were not finite, had the wrong
+                      ///< size, or a quaternion was not near unit norm (Mpc::kQuaternionNormTolerance)
+  kInvalidTime,       ///< Mpc::Step's time was not finite or earlier than the last accepted step
+  // Keep kInvalidTime last: kNumSqpStatuses (caravan/sim/simulation.hpp) counts up to it.
 };
 const char* ToString(SqpStatus status);
 
