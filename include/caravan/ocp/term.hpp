@@ -82,7 +82,7 @@ class ResidualSink {
   virtual void LeastSquares(const Residual& r) = 0;
   /// Each row h_r <= 0, through (15) with `family`'s settings.
   virtual void Inequality(PenaltyFamily family, const Residual& r) = 0;
-  /// False when the sink needs no Jacobians (a term may then skip computing them).
+  /// False when the sink needs no Jacobians (cost and violations): a term may then skip AddVar.
   virtual bool wants_jacobians() const { return true; }
   /// False when the sink reads only inequalities (the violation report): cost terms are skipped.
   virtual bool wants_costs() const { return true; }

@@ -13,6 +13,7 @@ class ArmReach final : public NamedTerm {
     const TeamDescription& team = v.model.team;
     const BodyState& x0 = v.it.x[static_cast<size_t>(v.k)][0];
     const Mat3& R0 = v.Rotation(0);
+    const bool jac = sink.wants_jacobians();
     Residual r;
     for (int i = 1; i <= team.num_robots(); ++i) {
       const RobotDescription& robot = team.robots[static_cast<size_t>(i - 1)];
@@ -26,10 +27,10 @@ class ArmReach final : public NamedTerm {
       const int ox = RobotStateOffset(i);
       r.Reset(1);
       r.h(0) = n - robot.arm_reach;  // (8b)
-      r.AddVar(false, kTangentP, 3) = e.transpose();
-      r.AddVar(false, kTangentTheta, 3) = ((-R0 * Skew(a)).transpose() * e).transpose();
-      r.AddVar(false, ox + kTangentP, 3) = -e.transpose();
-      r.AddVar(false, ox + kTangentTheta, 3) = ((Ri * Skew(robot.shoulder_B)).transpose() * e).transpose();
+      if (jac) r.AddVar(false, kTangentP, 3) = e.transpose();
+      if (jac) r.AddVar(false, kTangentTheta, 3) = ((-R0 * Skew(a)).transpose() * e).transpose();
+      if (jac) r.AddVar(false, ox + kTangentP, 3) = -e.transpose();
+      if (jac) r.AddVar(false, ox + kTangentTheta, 3) = ((Ri * Skew(robot.shoulder_B)).transpose() * e).transpose();
       sink.Inequality(PenaltyFamily::kArmReach, r);
     }
   }

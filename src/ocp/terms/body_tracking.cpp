@@ -10,6 +10,7 @@ class BodyTracking final : public NamedTerm {
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     const CostWeights& w = v.model.settings.weights;
     const int R = v.model.team.num_robots();
+    const bool jac = sink.wants_jacobians();
     Residual r;
     for (int b = 0; b <= R; ++b) {
       const double scale = (v.terminal ? w.wN : 1.0) * (b == 0 ? w.w0 : 1.0);
@@ -27,7 +28,7 @@ class BodyTracking final : public NamedTerm {
       r.Reset(4);
       r.h = (qc - qr).squaredNorm() <= (qc + qr).squaredNorm() ? Vec4(qc - qr) : Vec4(qc + qr);
       r.weight.setConstant(scale * w.w_q);
-      r.AddVar(false, o + kTangentTheta, 3) = QuatRightPerturbationJacobian(xb.q);
+      if (jac) r.AddVar(false, o + kTangentTheta, 3) = QuatRightPerturbationJacobian(xb.q);
       sink.LeastSquares(r);
       // (12c) linear velocity.
       r.Reset(3);

@@ -11,6 +11,7 @@ class FootholdTracking final : public NamedTerm {
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal) return;
     const CostWeights& w = v.model.settings.weights;
+    const bool jac = sink.wants_jacobians();
     Residual r;
     for (int i = 1; i <= v.model.team.num_robots(); ++i) {
       const BodyState& xi = v.it.x[static_cast<size_t>(v.k)][static_cast<size_t>(i)];
@@ -21,8 +22,8 @@ class FootholdTracking final : public NamedTerm {
         r.Reset(3);
         r.h.head<3>() = v.FootWorld(i, f) - xi.p - r_star;  // (13a)
         r.weight.head<3>() = w.W_r;
-        r.AddVar(false, RobotStateOffset(i) + kTangentP, 3) = -Mat3::Identity();
-        r.AddVar(false, RobotFootStateOffset(i, f), 2) = FootTangent(v.FootTerrain(i, f));
+        if (jac) r.AddVar(false, RobotStateOffset(i) + kTangentP, 3) = -Mat3::Identity();
+        if (jac) r.AddVar(false, RobotFootStateOffset(i, f), 2) = FootTangent(v.FootTerrain(i, f));
         sink.LeastSquares(r);
       }
     }

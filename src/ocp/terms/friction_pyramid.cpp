@@ -11,6 +11,7 @@ class FrictionPyramid final : public NamedTerm {
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal || !v.model.settings.constraints.friction) return;
     const double mu = v.model.settings.mu;
+    const bool jac = sink.wants_jacobians();
     Residual r;
     for (int i = 1; i <= v.model.team.num_robots(); ++i) {
       const RobotOcpInput& u = v.it.u[static_cast<size_t>(v.k)][static_cast<size_t>(i - 1)];
@@ -19,9 +20,16 @@ class FrictionPyramid final : public NamedTerm {
         const TerrainPoint& tp = v.FootTerrain(i, f);
         const Vec3& force = u.f_W[static_cast<size_t>(f)];
         r.Reset(4);
+        int row = 0;
+        if (!jac) {  // values only
+          for (const Vec3* t : {&tp.t_xz, &tp.t_yz}) {
+            for (double sign : {1.0, -1.0}) r.h(row++) = sign * force.dot(*t) - mu * force.dot(tp.normal);  // (10)
+          }
+          sink.Inequality(PenaltyFamily::kFriction, r);
+          continue;
+        }
         auto du = r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3);
         auto dfoot = r.AddVar(false, RobotFootStateOffset(i, f), 2);
-        int row = 0;
         for (int dir = 0; dir < 2; ++dir) {
           const Vec3& t = dir == 0 ? tp.t_xz : tp.t_yz;
           const Mat32& dt = dir == 0 ? tp.dt_xz : tp.dt_yz;

@@ -9,6 +9,7 @@ class LegReach final : public NamedTerm {
   LegReach() : NamedTerm("leg_reach", "(8a)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (!v.model.settings.constraints.leg_reach) return;
+    const bool jac = sink.wants_jacobians();
     Residual r;
     for (int i = 1; i <= v.model.team.num_robots(); ++i) {
       const RobotDescription& robot = v.model.team.robots[static_cast<size_t>(i - 1)];
@@ -23,9 +24,9 @@ class LegReach final : public NamedTerm {
         const Vec3 e = d / n;
         r.Reset(1);
         r.h(0) = n - robot.leg_reach;  // (8a)
-        r.AddVar(false, RobotStateOffset(i) + kTangentP, 3) = -e.transpose();
-        r.AddVar(false, RobotStateOffset(i) + kTangentTheta, 3) = ((Ri * Skew(hip)).transpose() * e).transpose();
-        r.AddVar(false, RobotFootStateOffset(i, f), 2) = (FootTangent(v.FootTerrain(i, f)).transpose() * e).transpose();
+        if (jac) r.AddVar(false, RobotStateOffset(i) + kTangentP, 3) = -e.transpose();
+        if (jac) r.AddVar(false, RobotStateOffset(i) + kTangentTheta, 3) = ((Ri * Skew(hip)).transpose() * e).transpose();
+        if (jac) r.AddVar(false, RobotFootStateOffset(i, f), 2) = (FootTangent(v.FootTerrain(i, f)).transpose() * e).transpose();
         sink.Inequality(PenaltyFamily::kLegReach, r);
       }
     }

@@ -10,6 +10,7 @@ class Unilateral final : public NamedTerm {
   Unilateral() : NamedTerm("unilateral", "(9)", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
     if (v.terminal || !v.model.settings.constraints.unilateral) return;
+    const bool jac = sink.wants_jacobians();
     Residual r;
     for (int i = 1; i <= v.model.team.num_robots(); ++i) {
       const RobotOcpInput& u = v.it.u[static_cast<size_t>(v.k)][static_cast<size_t>(i - 1)];
@@ -19,8 +20,8 @@ class Unilateral final : public NamedTerm {
         const Vec3& force = u.f_W[static_cast<size_t>(f)];
         r.Reset(1);
         r.h(0) = -force.dot(tp.normal);  // (9)
-        r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3) = -tp.normal.transpose();
-        r.AddVar(false, RobotFootStateOffset(i, f), 2) = -(tp.dnormal.transpose() * force).transpose();
+        if (jac) r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3) = -tp.normal.transpose();
+        if (jac) r.AddVar(false, RobotFootStateOffset(i, f), 2) = -(tp.dnormal.transpose() * force).transpose();
         sink.Inequality(PenaltyFamily::kUnilateral, r);
       }
     }
