@@ -14,6 +14,7 @@
 #include "caravan/mpc/mpc.hpp"
 #include "testing/counting_allocator.hpp"
 #include "testing/fixtures.hpp"
+#include "testing/mpc_loop.hpp"
 
 namespace caravan {
 namespace {
@@ -24,24 +25,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 const VelocityCommand kWalk{0.3, 0.0, 0.1};
 
-struct Team {
-  TeamDescription team = testing::BeamTeam(2);
-  TeamState x;
-  Feet feet;
-  Team() { testing::StandingMeasurement(team, 0.0, 0.0, x, feet); }
-  std::vector<GaitSchedule> Gaits(const Gait& gait) const { return {GaitSchedule(gait), GaitSchedule(gait, 0.5)}; }
-};
-
-// A perfect plant: the plan's first input for one interval (allocation-free: the scratch is reused).
-void Advance(const TeamDescription& team, const MpcPlan& plan, TeamState& x, Feet& feet) {
-  static thread_local TeamState next;
-  next.resize(x.size());
-  DiscreteStep(team, plan.dt, x, plan.u[0], plan.contacts[0], next);
-  std::swap(x, next);
-  for (size_t i = 0; i < feet.size(); ++i) {
-    for (size_t f = 0; f < kNumFeet; ++f) feet[i][f] = plan.feet_W[1][i][f];
-  }
-}
+using Team = testing::StandingPair;
+using testing::AdvanceAlongPlan;
 
 // Largest difference between two plans, entry by entry, relative to max(1, |b|): states (p, q
 // coefficients, v, w), inputs (f_h, tau_h, f_W, r_W), footholds and contacts. Without `forces`, the
@@ -139,7 +124,7 @@ TEST(Robustness, BadTimesAreRejectedAndChangeNothing) {
     EXPECT_EQ(poked.stats().status, clean.stats().status) << step;
     EXPECT_FALSE(poked.stats().used_previous_plan) << step;
     EXPECT_LE(PlanDifference(b, a), 1e-12) << "step " << step;
-    Advance(t.team, a, x, feet);
+    AdvanceAlongPlan(t.team, a, x, feet);
   }
   EXPECT_GT(rejected, 30);
   EXPECT_GT(x[0].p.x(), 0.15);  // the team walked
@@ -168,7 +153,7 @@ TEST(Robustness, ResetMakesTheNextStepTheFirstStepOfAFreshControllerAndKeepsTheS
   for (; step < 12; ++step) {
     if (step == 4) mpc.SetCommand(turn);
     if (step == 6) mpc.ChangeGait(1, Gait::Crawl(), 8 * kDt);
-    Advance(t.team, mpc.Step(step * kDt, x, feet), x, feet);
+    AdvanceAlongPlan(t.team, mpc.Step(step * kDt, x, feet), x, feet);
   }
   mpc.Reset();
   // A controller built now with what `mpc` was told at run time: its gait schedules and command.
@@ -181,7 +166,7 @@ TEST(Robustness, ResetMakesTheNextStepTheFirstStepOfAFreshControllerAndKeepsTheS
     EXPECT_EQ(mpc.stats().iterations, fresh.stats().iterations) << k;
     EXPECT_FALSE(mpc.stats().reinitialized) << k;
     EXPECT_LE(PlanDifference(a, b), 1e-12) << "step " << k << " after Reset";
-    Advance(t.team, b, x, feet);
+    AdvanceAlongPlan(t.team, b, x, feet);
   }
   // The clock is kept: going back in time is still rejected.
   mpc.Reset();
@@ -243,7 +228,7 @@ TEST(Robustness, NearUnitQuaternionsAreRenormalized) {
       EXPECT_LE(PlanDifference(b, a), 1e-8) << "step " << step << " scale " << scales[s];
       for (const auto& body : b.x[0]) EXPECT_NEAR(body.q.norm(), 1.0, 1e-15) << "step " << step;
     }
-    Advance(t.team, a, x, feet);
+    AdvanceAlongPlan(t.team, a, x, feet);
   }
 }
 
@@ -270,7 +255,7 @@ TEST(Robustness, FarFromUnitQuaternionsAreRejectedAndChangeNothing) {
     const MpcPlan& a = clean.Step(step * kDt, x, feet);
     const MpcPlan& b = poked.Step(step * kDt, x, feet);
     EXPECT_LE(PlanDifference(b, a), 1e-12) << "step " << step;
-    Advance(t.team, a, x, feet);
+    AdvanceAlongPlan(t.team, a, x, feet);
   }
 }
 
@@ -329,7 +314,7 @@ Recovery RunWithDisturbance(const Gait& gait, int at, Disturb disturb, TeamState
     }
     if (step >= at) r.max_force_after = std::max(r.max_force_after, MaxFootForce(plan));
     r.last_prediction_error = s.prediction_error_position;
-    Advance(t.team, plan, x, feet);
+    AdvanceAlongPlan(t.team, plan, x, feet);
   }
   if (x_end) *x_end = x;
   return r;
@@ -423,7 +408,7 @@ TEST(Robustness, NewPathsAllocateNothingAfterWarmUp) {
   TeamState x = t.x;
   Feet feet = t.feet;
   int step = 0;
-  for (; step < 3; ++step) Advance(t.team, mpc.Step(step * kDt, x, feet), x, feet);
+  for (; step < 3; ++step) AdvanceAlongPlan(t.team, mpc.Step(step * kDt, x, feet), x, feet);
   // Copies of the measurement for the new paths, made before counting.
   TeamState scaled = ScaleQuaternions(x, 1.005), far = ScaleQuaternions(x, 1.5), teleported = x;
   Feet teleported_feet = feet;

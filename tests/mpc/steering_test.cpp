@@ -10,6 +10,7 @@
 #include "caravan/mpc/mpc.hpp"
 #include "testing/counting_allocator.hpp"
 #include "testing/fixtures.hpp"
+#include "testing/mpc_loop.hpp"
 
 namespace caravan {
 namespace {
@@ -17,24 +18,8 @@ namespace {
 using Feet = std::vector<std::array<Vec3, kNumFeet>>;
 constexpr double kDt = 1.0 / 30.0;
 
-struct Team {
-  TeamDescription team = testing::BeamTeam(2);
-  TeamState x;
-  Feet feet;
-  Team() { testing::StandingMeasurement(team, 0.0, 0.0, x, feet); }
-  std::vector<GaitSchedule> Gaits(const Gait& gait) const { return {GaitSchedule(gait), GaitSchedule(gait, 0.5)}; }
-};
-
-// A perfect plant: the plan's first input for one interval (allocation-free: the scratch is reused).
-void Advance(const TeamDescription& team, const MpcPlan& plan, TeamState& x, Feet& feet) {
-  static thread_local TeamState next;
-  next.resize(x.size());
-  DiscreteStep(team, plan.dt, x, plan.u[0], plan.contacts[0], next);
-  std::swap(x, next);
-  for (size_t i = 0; i < feet.size(); ++i) {
-    for (size_t f = 0; f < kNumFeet; ++f) feet[i][f] = plan.feet_W[1][i][f];
-  }
-}
+using Team = testing::StandingPair;
+using testing::AdvanceAlongPlan;
 
 double MaxPlanDifference(const MpcPlan& a, const MpcPlan& b) {
   double d = 0.0;
@@ -64,7 +49,7 @@ TEST(Steering, SetCommandBeforeTheFirstStepEqualsTheConstructorsCommand) {
     const MpcPlan& a = scheduled.Step(step * kDt, x, feet);
     const MpcPlan& b = steered.Step(step * kDt, x, feet);
     EXPECT_LT(MaxPlanDifference(a, b), 1e-12) << "step " << step;
-    Advance(t.team, a, x, feet);
+    AdvanceAlongPlan(t.team, a, x, feet);
   }
 }
 
@@ -73,7 +58,7 @@ TEST(Steering, SetCommandTakesEffectAtTheNextStepAndHoldsFromThere) {
   Mpc mpc(t.team, Terrain{}, t.Gaits(Gait::Trot()), {});
   TeamState x = t.x;
   Feet feet = t.feet;
-  for (int step = 0; step < 3; ++step) Advance(t.team, mpc.Step(step * kDt, x, feet), x, feet);
+  for (int step = 0; step < 3; ++step) AdvanceAlongPlan(t.team, mpc.Step(step * kDt, x, feet), x, feet);
   mpc.SetCommand({0.4, 0.0, 0.0});
   // Not before the next Step: the last plan's reference still stands still.
   EXPECT_LT(mpc.plan().payload_reference[3].v.norm(), 1e-9);
@@ -115,7 +100,7 @@ TEST(Steering, ChangeGaitMatchesAControllerBuiltWithTheSameSchedule) {
         EXPECT_EQ(c.contacts[k][0], (ContactFlags{true, true, true, true})) << "step " << step << " k " << k;
       }
     }
-    Advance(t.team, a, x, feet);
+    AdvanceAlongPlan(t.team, a, x, feet);
   }
   EXPECT_EQ(steered.gait(2).segments().size(), 1u);
 }
@@ -172,7 +157,7 @@ TEST(Steering, CommandsAndGaitChangesAllocateNothingAfterWarmUp) {
     if (step % 10 == 5) {
       for (int robot = 1; robot <= 2; ++robot) mpc.ChangeGait(robot, gaits[(step / 10) % 2], (step + 3) * kDt);
     }
-    Advance(t.team, mpc.Step(step * kDt, x, feet), x, feet);
+    AdvanceAlongPlan(t.team, mpc.Step(step * kDt, x, feet), x, feet);
     ++step;
   };
   for (int i = 0; i < 40; ++i) steer_and_step();  // warm-up, including gait changes
@@ -192,7 +177,7 @@ TEST(Steering, StepAfterSetTerrainAllocatesNothing) {
   Mpc mpc(t.team, Terrain{}, t.Gaits(Gait::Trot()), {});
   TeamState x = t.x;
   Feet feet = t.feet;
-  for (int step = 0; step < 3; ++step) Advance(t.team, mpc.Step(step * kDt, x, feet), x, feet);
+  for (int step = 0; step < 3; ++step) AdvanceAlongPlan(t.team, mpc.Step(step * kDt, x, feet), x, feet);
   Terrain ditched;
   ditched.ditches.push_back(Ditch{1.0, 0.0, -3.0, 0.2});
   mpc.SetTerrain(ditched);  // the copy is made here
