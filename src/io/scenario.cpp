@@ -579,6 +579,13 @@ void FillSqp(Table<SqpSettings>& t) {
   t.Field("rti_line_search", kBool, AT(rti_line_search), "", "line search after the first solve too");
 }
 
+void FillSolveTime(Table<SimulationConfig::SolveTimeModel>& t) {
+  t.Field("source", OneOf({"model", "wall_clock"}, "source"), AT(source), "",
+          "model: fixed_ms + per_iteration_ms * iterations (reproducible); wall_clock: measured (not reproducible)");
+  t.Field("fixed_ms", kNonNegative, AT(fixed_ms), "ms", "modelled solve time per MPC step");
+  t.Field("per_iteration_ms", kNonNegative, AT(per_iteration_ms), "ms", "modelled solve time per SQP iteration");
+}
+
 void FillMpc(Table<SimulationConfig>& t) {
   t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
   t.Field("horizon", Int<int>(1), AT(mpc.ocp.horizon), "", "shooting intervals N");
@@ -587,7 +594,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Field("reference_leash", kNumber, AT(mpc.ocp.reference_leash), "m",
           "how far the payload reference may run ahead of the payload; <= 0: no cap");
   t.Field("delay_by_solve_time", kBool, AT(delay_by_solve_time), "",
-          "apply each plan only once its measured solve time has elapsed in simulated time");
+          "apply each plan only once its solve time (see solve_time) has elapsed in simulated time");
+  t.Map("solve_time", Of<FillSolveTime>(), AT(solve_time), "the solve time of delay mode");
   t.Map("weights", Of<FillWeights>(), AT(mpc.ocp.weights), "cost weights");
   t.Map("penalty", Of<FillPenalty>(), AT(mpc.ocp.penalty), "penalty (15) per inequality family");
   t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");

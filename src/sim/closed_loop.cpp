@@ -166,7 +166,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       if (delay) {
         delayed_pending_ = plan;
         pending = true;
-        pending_time = t + 1e-3 * ms;
+        pending_time = t + 1e-3 * config_.solve_time.DelayMs(ms, stats.iterations);
         // A real controller starts its next solve only when this one is done.
         next_mpc_time = std::max(next_mpc_time, pending_time);
       } else {

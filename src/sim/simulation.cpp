@@ -29,6 +29,13 @@ TeamDescription PlantTeam(const SimulationConfig& config) {
 std::string SimulationConfig::Validate() const {
   if (auto e = ValidateTeam(team); !e.empty()) return e;
   if (auto e = ValidateTeam(PlantTeam(*this)); !e.empty()) return "mismatch: " + e;
+  if (solve_time.source != "model" && solve_time.source != "wall_clock") {
+    return "mpc.solve_time.source must be \"model\" or \"wall_clock\" (got \"" + solve_time.source + "\")";
+  }
+  if (!(solve_time.fixed_ms >= 0.0) || !(solve_time.per_iteration_ms >= 0.0) || !std::isfinite(solve_time.fixed_ms) ||
+      !std::isfinite(solve_time.per_iteration_ms)) {
+    return "mpc.solve_time: fixed_ms and per_iteration_ms must be finite and not negative";
+  }
   const int R = team.num_robots();
   if (static_cast<int>(gaits.size()) != R) {
     return "gaits: one schedule per robot is needed (got " + std::to_string(gaits.size()) + " for " +

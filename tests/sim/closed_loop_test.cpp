@@ -113,6 +113,45 @@ TEST(ClosedLoop, DelayModeHoldsTheStandingInputUntilTheFirstPlanIsReady) {
   }
 }
 
+// Delay mode with the modelled solve time (the default) gives the same run twice, bit for bit, and
+// the plan in force switches exactly one modelled solve time after each MPC step.
+TEST(ClosedLoop, DelayModeWithTheModelledSolveTimeIsReproducible) {
+  SimulationConfig c = TwoLaikagos();
+  c.delay_by_solve_time = true;
+  c.solve_time.fixed_ms = 3.0;
+  c.solve_time.per_iteration_ms = 2.0;
+  c.duration = 0.5;
+  class Record final : public RunObserver {
+   public:
+    void OnPlantStep(const PlantStepView& v) override {
+      for (const BodyState& b : v.plant.state()) rows_.push_back(b.p);
+      applied_.push_back(v.plant.applied()[0].f_h);
+    }
+    void OnMpcStep(const MpcStepView& v) override { steps_.push_back({v.time, v.stats.iterations}); }
+    std::vector<Vec3> rows_, applied_;
+    std::vector<std::pair<double, int>> steps_;
+  };
+  Record a, b;
+  ClosedLoop(c).Run(&a);
+  ClosedLoop(c).Run(&b);
+  ASSERT_EQ(a.rows_.size(), b.rows_.size());
+  for (size_t i = 0; i < a.rows_.size(); ++i) ASSERT_EQ(a.rows_[i], b.rows_[i]) << "row " << i;
+  // The hand force applied changes exactly at t_step + fixed + per_iteration * iterations (1 kHz rows).
+  ASSERT_GE(a.steps_.size(), 2u);
+  const auto [t1, iters1] = a.steps_[1];
+  const long switch_row = std::lround((t1 + 1e-3 * (3.0 + 2.0 * iters1)) * c.plant.rate);
+  EXPECT_NE(a.applied_[static_cast<size_t>(switch_row)], a.applied_[static_cast<size_t>(switch_row - 1)]);
+  for (long r = std::lround(t1 * c.plant.rate) + 1; r < switch_row; ++r) {
+    EXPECT_EQ(a.applied_[static_cast<size_t>(r)], a.applied_[static_cast<size_t>(r - 1)]) << "row " << r;
+  }
+}
+
+TEST(ClosedLoop, RejectsAnUnknownSolveTimeSource) {
+  SimulationConfig c = TwoLaikagos();
+  c.solve_time.source = "stopwatch";
+  EXPECT_THROW(ClosedLoop{c}, std::invalid_argument);
+}
+
 TEST(ClosedLoop, RejectsInconsistentConfigurations) {
   SimulationConfig c = TwoLaikagos();
   c.gaits.pop_back();

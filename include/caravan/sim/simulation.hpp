@@ -31,8 +31,20 @@ struct SimulationConfig {
   CommandSchedule commands;         ///< payload velocity commands
   MpcSettings mpc;
   double mpc_rate = 30.0;           ///< MPC updates per second [Hz]
-  /// Apply each plan only once its measured solve time has elapsed in simulated time.
+  /// Apply each plan only once its solve time has elapsed in simulated time.
   bool delay_by_solve_time = false;
+  /// The solve time of delay mode. "model" (the default): fixed_ms + per_iteration_ms * SQP
+  /// iterations, so a run is reproducible byte for byte; "wall_clock": the measured solve time, which
+  /// differs from run to run and machine to machine.
+  struct SolveTimeModel {
+    std::string source = "model";
+    double fixed_ms = 0.5;          ///< [ms] per MPC step
+    double per_iteration_ms = 1.0;  ///< [ms] per SQP iteration (about 2 robots, N = 15 on the project's VM)
+    /// The delay of one MPC step [ms], given its measured wall time and its SQP iterations.
+    double DelayMs(double wall_ms, int iterations) const {
+      return source == "wall_clock" ? wall_ms : fixed_ms + per_iteration_ms * iterations;
+    }
+  } solve_time;
   PlantSettings plant;              ///< plant.rate is the integration rate
   FailureThresholds failures;
   std::vector<Disturbance> disturbances;
