@@ -216,14 +216,26 @@ const auto kFraction =
 const auto kTilt =
     Limit(kPositive, "number in (0, 180]", "must be at most 180", [](double v) { return v <= 180.0; });
 
+/// An integer in [min, max], checked before any conversion (so 4294967297 never wraps to 1).
 template <class I>
-Codec<I> Int(long min) {
-  return {"integer >= " + std::to_string(min), [min](const At& a) {
+Codec<I> Int(long min, long max) {
+  return {"integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]", [min, max](const At& a) {
             const long v = ParseScalar<long>(a, "a whole number");
             if (v < min) a.Fail("must be at least " + std::to_string(min) + ", got " + a.node.Scalar());
+            if (v > max) a.Fail("must be at most " + std::to_string(max) + ", got " + a.node.Scalar());
             return static_cast<I>(v);
           }};
 }
+
+// Documented limits on what a scenario may ask for, so that no input runs away with time or memory.
+constexpr long kMaxHorizon = 300;             // stages (10 s at the paper's 1/30 s)
+constexpr long kMaxIterations = 1000;         // SQP iterations per step
+constexpr long kMaxGridSide = 4096;           // height-field samples along x or y
+constexpr long kMaxGridCells = 4L * 1024 * 1024;
+constexpr long kMaxRandomDitches = 10000;
+constexpr double kMaxDuration = 86400.0;      // s
+constexpr double kMaxPlantRate = 100000.0;    // Hz
+constexpr double kMaxPlantSteps = 1e9;        // duration x plant_rate
 
 bool ParseBool(const At& a) {
   const std::string s = a.node.IsScalar() && a.node.Tag() != "!" ? a.node.Scalar() : "";
@@ -566,15 +578,15 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
 }
 
 void FillSqp(Table<SqpSettings>& t) {
-  t.Field("max_iterations", Int<int>(1), AT(max_iterations), "", "per MPC step (1: real-time iteration)");
-  t.Field("max_iterations_first", Int<int>(1), AT(max_iterations_first), "", "for the first (cold) solve");
+  t.Field("max_iterations", Int<int>(1, kMaxIterations), AT(max_iterations), "", "per MPC step (1: real-time iteration)");
+  t.Field("max_iterations_first", Int<int>(1, kMaxIterations), AT(max_iterations_first), "", "for the first (cold) solve");
   t.Field("step_tolerance", kPositive, AT(step_tolerance), "", "converged: max abs(step) below this ...");
   t.Field("constraint_tolerance", kPositive, AT(constraint_tolerance), "", "... and every dynamics defect");
   t.Field("merit_equality_weight", kPositive, AT(merit_equality_weight), "",
           "initial defect weight in the merit");
   t.Field("armijo", kUnitOpen, AT(armijo), "", "sufficient-decrease constant of the line search");
   t.Field("backtrack", kUnitOpen, AT(backtrack), "", "step shrink factor of the line search");
-  t.Field("max_backtracks", Int<int>(0), AT(max_backtracks), "", "line-search steps before giving up");
+  t.Field("max_backtracks", Int<int>(0, 100), AT(max_backtracks), "", "line-search steps before giving up");
   t.Field("qp_backend", OneOf({"riccati", "sparse_kkt"}, "back-end"), AT(qp_backend), "", "the QP solver");
   t.Field("rti_line_search", kBool, AT(rti_line_search), "", "line search after the first solve too");
 }
@@ -588,7 +600,7 @@ void FillSolveTime(Table<SimulationConfig::SolveTimeModel>& t) {
 
 void FillMpc(Table<SimulationConfig>& t) {
   t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
-  t.Field("horizon", Int<int>(1), AT(mpc.ocp.horizon), "", "shooting intervals N");
+  t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
   t.Field("dt", kPositive, AT(mpc.ocp.dt), "s", "shooting interval");
   t.Field("mu", kPositive, AT(mpc.ocp.mu), "", "friction coefficient of (10)");
   t.Field("reference_leash", kNumber, AT(mpc.ocp.reference_leash), "m",
@@ -864,12 +876,16 @@ void FillHeightField(Table<HeightFieldSpec>& t) {
   const std::string needs = "a height field needs origin, spacing, nx, ny and heights";
   t.Field("origin", kVec2, AT(origin), "m", "position of the first sample").Required(needs);
   t.Field("spacing", kPositive, AT(spacing), "m", "between samples").Required(needs);
-  t.Field("nx", Int<long>(2), AT(nx), "", "samples along x").Required(needs);
-  t.Field("ny", Int<long>(2), AT(ny), "", "samples along y").Required(needs);
+  t.Field("nx", Int<long>(2, kMaxGridSide), AT(nx), "", "samples along x").Required(needs);
+  t.Field("ny", Int<long>(2, kMaxGridSide), AT(ny), "", "samples along y").Required(needs);
   t.Custom(
        "heights", "[nx * ny] | [[nx] x ny]", "m", "row by row, x fastest",
        [](const At& a, HeightFieldSpec& f) {
          a.ExpectList();
+         if (f.nx * f.ny > kMaxGridCells) {
+           a.Fail("nx x ny must be at most " + std::to_string(kMaxGridCells) + " samples, got " +
+                  std::to_string(f.nx * f.ny));
+         }
          if (a.size() == 0 || !a.node[0].IsSequence()) {
            f.heights = ParseNumbers(a, Z(f.nx * f.ny));
            return;
@@ -951,14 +967,14 @@ void FillRandomDitches(Table<RandomDitches>& t) {
       "Ditches along the y axis with random widths, spread uniformly at random over x_range, reproducible "
       "from the seed; config.json holds the resulting list.";
   const std::string needs = "random ditches need count, max_width and x_range";
-  t.Field("count", Int<long>(1), AT(count), "", "how many").Required(needs);
+  t.Field("count", Int<long>(1, kMaxRandomDitches), AT(count), "", "how many").Required(needs);
   t.Field("max_width", kPositive, AT(max_width), "m", "the widest").Required(needs);
   t.Custom("min_width", kPositive.type, "m", "the narrowest, at most max_width",
            [](const At& a, RandomDitches& r) { r.min_width = kPositive.read(a); })
       .Default("max_width / 2");
   t.Field("x_range", kInterval, AT(x_range), "m", "where the ditches lie").Required(needs);
   t.Field("min_gap", kNonNegative, AT(min_gap), "m", "between neighbours");
-  t.Field("seed", Int<std::uint64_t>(0), AT(seed), "", "of the mt19937_64 generator");
+  t.Field("seed", Int<std::uint64_t>(0, std::numeric_limits<long>::max()), AT(seed), "", "of the mt19937_64 generator");
   t.after = [](const At& a, RandomDitches& r) {
     const double min_width = r.min_width.value_or(0.5 * r.max_width);
     if (min_width > r.max_width) a["min_width"].Fail("must not exceed max_width");
@@ -1071,8 +1087,12 @@ void FillScenario(Table<Scenario>& t) {
           "names the run folder")
       .Default("the file's stem");
   t.Field("description", kString, AT(description), "", "for people");
-  t.Field("duration", kPositive, AT(config.duration), "s", "simulated time");
-  t.Field("plant_rate", kPositive, AT(config.plant.rate), "Hz", "integration rate of the plant");
+  t.Field("duration", Limit(kPositive, "number in (0, 86400]", "must be at most 86400 s (a day)",
+                            [](double v) { return v <= kMaxDuration; }),
+          AT(config.duration), "s", "simulated time; duration x plant_rate at most 1e9 steps");
+  t.Field("plant_rate", Limit(kPositive, "number in (0, 100000]", "must be at most 100000 Hz",
+                              [](double v) { return v <= kMaxPlantRate; }),
+          AT(config.plant.rate), "Hz", "integration rate of the plant");
   t.Field("velocity_error_from", kNonNegative, AT(config.velocity_error_from), "s",
           "time from which the payload velocity error is averaged");
   t.Field("gravity", kVec3, AT(config.team.gravity), "m/s²", "world frame");
@@ -1116,6 +1136,10 @@ void FillScenario(Table<Scenario>& t) {
   t.Map("mismatch", Of<FillMismatch>(), AT(config), "the plant's payload");
   t.after = [](const At& a, Scenario& s) {
     SimulationConfig& c = s.config;
+    if (c.duration * c.plant.rate > kMaxPlantSteps) {
+      a["duration"].Fail("duration x plant_rate must be at most 1e9 plant steps, got " +
+                         std::to_string(c.duration * c.plant.rate));
+    }
     for (size_t i = 1; i < c.commands.size(); ++i) {
       if (c.commands[i].start_time < c.commands[i - 1].start_time) {
         a["commands"][i]["at"].Fail("commands must be in time order");

@@ -449,3 +449,37 @@ TEST(ScenarioErrors, PerFamilyPenaltiesAreCheckedLikeEveryKey) {
 
 }  // namespace
 }  // namespace caravan
+
+namespace caravan {
+namespace {
+
+// Issue 12: sizes and integers a scenario may ask for are bounded before anything is converted or
+// allocated; each of these used to wrap, abort or run away with memory.
+TEST(ScenarioFiles, OversizedAndWrappingValuesAreRejectedWithTheirKey) {
+  const std::string base = "robots:\n  - {preset: laikago, handle: [1.2, 0.0, 0.0]}\n  - {preset: laikago, handle: [-1.2, 0.0, 0.0]}\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"mpc: {horizon: 4294967297}\n", "mpc.horizon: must be at most 300"},
+      {"mpc: {horizon: 100000}\n", "mpc.horizon: must be at most 300"},
+      {"mpc: {sqp: {max_iterations: 4294967297}}\n", "mpc.sqp.max_iterations: must be at most 1000"},
+      {"ditches: {random: {count: 3000000000, max_width: 0.3, x_range: [1.0, 9.0]}}\n",
+       "ditches.random.count: must be at most 10000"},
+      {"terrain: {kind: heightfield, origin: [0, 0], spacing: 0.1, nx: 4294967296, ny: 2, heights: [0, 0]}\n",
+       "terrain.nx: must be at most 4096"},
+      {"terrain: {kind: heightfield, origin: [0, 0], spacing: 0.1, nx: 4096, ny: 4096, heights: [0, 0]}\n",
+       "terrain.heights: nx x ny must be at most"},
+      {"plant_rate: 1e300\n", "plant_rate: must be at most 100000 Hz"},
+      {"duration: 1e8\n", "duration: must be at most 86400 s"},
+      {"duration: 86400\nplant_rate: 100000\n", "duration: duration x plant_rate must be at most 1e9"},
+  };
+  for (const auto& [extra, expected] : cases) {
+    try {
+      LoadScenarioText(extra + base, "big.yaml");
+      ADD_FAILURE() << "accepted: " << extra;
+    } catch (const ScenarioError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what() << "\n for: " << extra;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace caravan
