@@ -608,6 +608,9 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Field("delay_by_solve_time", kBool, AT(delay_by_solve_time), "",
           "apply each plan only once its solve time (see solve_time) has elapsed in simulated time");
   t.Map("solve_time", Of<FillSolveTime>(), AT(solve_time), "the solve time of delay mode");
+  t.Field("reinit_position", kPositive, AT(mpc.reinit_position), "m",
+          "a measured body farther than this from the plan's prediction re-initializes the warm start");
+  t.Field("reinit_angle", kPositive, AT(mpc.reinit_angle), "rad", "the same for orientations");
   t.Map("weights", Of<FillWeights>(), AT(mpc.ocp.weights), "cost weights");
   t.Map("penalty", Of<FillPenalty>(), AT(mpc.ocp.penalty), "penalty (15) per inequality family");
   t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");

@@ -469,6 +469,7 @@ TEST(ScenarioFiles, OversizedAndWrappingValuesAreRejectedWithTheirKey) {
        "terrain.heights: nx x ny must be at most"},
       {"plant_rate: 1e300\n", "plant_rate: must be at most 100000 Hz"},
       {"duration: 1e8\n", "duration: must be at most 86400 s"},
+      {"mpc: {reinit_position: 0}\n", "mpc.reinit_position: must be positive"},
       {"duration: 86400\nplant_rate: 100000\n", "duration: duration x plant_rate must be at most 1e9"},
   };
   for (const auto& [extra, expected] : cases) {
