@@ -21,6 +21,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(tinyxml2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+# The full-body plant (issue 9): Debian's libmujoco-dev 2.2.2.
+find_package(mujoco 2.2 REQUIRED)
 
 add_library(caravan_warnings INTERFACE)
 target_compile_options(caravan_warnings INTERFACE -Wall -Wextra -Wpedantic
@@ -68,6 +70,7 @@ foreach(module ${CARAVAN_MODULES})
     target_compile_options(${target} PUBLIC -march=native)
   endif()
 endforeach()
+target_link_libraries(caravan_sim PUBLIC mujoco::mujoco)
 add_library(caravan INTERFACE)
 add_library(caravan::caravan ALIAS caravan)
 foreach(module ${CARAVAN_MODULES})

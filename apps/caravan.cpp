@@ -16,12 +16,14 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include "caravan/io/replay.hpp"
 #include "caravan/io/run_writer.hpp"
 #include "caravan/io/scenario.hpp"
 #include "caravan/sim/closed_loop.hpp"
+#include "caravan/sim/mujoco_model.hpp"
 
 namespace {
 
@@ -169,15 +171,57 @@ int PrepareRunFolder(const std::string& dir, bool overwrite) {
   return -1;
 }
 
-int Run(const std::string& scenario_path, const std::string& out_dir, bool overwrite, long export_qp_step) {
+// Loads the scenario (the default without a path) and applies a --plant override. Empty on error
+// (printed).
+std::optional<caravan::Scenario> LoadForCli(const std::string& scenario_path, const std::string& plant) {
   caravan::Scenario scenario;
-  // Everything is loaded and checked before the run folder exists.
   try {
     scenario = scenario_path.empty() ? caravan::DefaultScenario() : caravan::LoadScenarioFile(scenario_path);
   } catch (const caravan::ScenarioError& e) {
     std::cerr << "caravan: " << e.what() << "\n";
+    return std::nullopt;
+  }
+  if (!plant.empty()) {
+    scenario.config.plant_model = plant;
+    if (auto note = caravan::UsePhysicalPayloadInertia(scenario.config); !note.empty()) {
+      scenario.warnings.push_back(scenario.source + ": warning: " + note);
+    }
+    if (auto e = scenario.config.Validate(); !e.empty()) {
+      std::cerr << "caravan: " << scenario.source << " with --plant " << plant << ": " << e << "\n";
+      return std::nullopt;
+    }
+  }
+  return scenario;
+}
+
+int Model(const std::string& scenario_path, const std::string& out) {
+  auto loaded = LoadForCli(scenario_path, "mujoco");
+  if (!loaded) return kExitBadInput;
+  for (const std::string& warning : loaded->warnings) std::cerr << "caravan: " << warning << "\n";
+  caravan::FullBodyModel model;
+  try {
+    model = caravan::BuildFullBodyModel(loaded->config);
+  } catch (const std::exception& e) {
+    std::cerr << "caravan: " << loaded->source << ": " << e.what() << "\n";
     return kExitBadInput;
   }
+  for (const std::string& note : model.notes) std::cerr << "caravan: note: " << note << "\n";
+  std::string error;
+  if (!caravan::WriteFullBodyModel(model, out, &error)) {
+    std::cerr << "caravan: " << error << "\n";
+    return kExitWriteError;
+  }
+  std::printf("model: %s (%zu robots%s)\n", out.c_str(), model.robots.size(),
+              model.height_field.empty() ? "" : ", height field beside it");
+  return kExitCompleted;
+}
+
+int Run(const std::string& scenario_path, const std::string& out_dir, bool overwrite, long export_qp_step,
+        const std::string& plant) {
+  // Everything is loaded and checked before the run folder exists.
+  auto loaded = LoadForCli(scenario_path, plant);
+  if (!loaded) return kExitBadInput;
+  caravan::Scenario scenario = std::move(*loaded);
   for (const std::string& warning : scenario.warnings) std::cerr << "caravan: " << warning << "\n";
   std::unique_ptr<caravan::ClosedLoop> loop;
   try {
@@ -291,6 +335,13 @@ int main(int argc, char** argv) {
                   "After MPC step N (0-based), write the QP of the next SQP iteration as Matrix Market files "
                   "(qp_stepN_H.mtx, _g, _E, _e) and qp_stepN.json into the run folder")
       ->check(CLI::NonNegativeNumber);
+  std::string plant;
+  run->add_option("--plant", plant, "Run on this plant instead of the scenario's (srbd | mujoco)")
+      ->check(CLI::IsMember({"srbd", "mujoco"}));
+  CLI::App* model = app.add_subcommand("model", "Write the scenario's team as a MuJoCo model (MJCF) for MuJoCo's viewer");
+  std::string model_out = "team.xml";
+  model->add_option("scenario", scenario_path, "Scenario YAML; without it the built-in default");
+  model->add_option("--out,-o", model_out, "The MJCF file (default team.xml); a height field goes beside it as .hfield");
   CLI::App* replay = app.add_subcommand("replay", "Write replay.html for a run folder");
   replay->add_option("run_dir", run_dir, "The run folder")->required();
   bool partial = false;
@@ -309,7 +360,8 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitBadInput;
   }
-  if (run->parsed()) return Run(scenario_path, out_dir, overwrite, export_qp_step);
+  if (run->parsed()) return Run(scenario_path, out_dir, overwrite, export_qp_step, plant);
+  if (model->parsed()) return Model(scenario_path, model_out);
   if (replay->parsed()) return Replay(run_dir, partial);
   if (schema->parsed()) {
     std::fputs(caravan::ScenarioSchemaMarkdown().c_str(), stdout);

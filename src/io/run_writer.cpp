@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "caravan/sim/mujoco_model.hpp"
 #include "caravan/sim/plant.hpp"
 
 namespace caravan {
@@ -119,6 +120,19 @@ std::vector<std::string> TrajectoryColumns(const SimulationConfig& config) {
     AddVec(cols, BodyName(b) + ".disturbance.f");
     AddVec(cols, BodyName(b) + ".disturbance.tau");
   }
+  if (config.plant_model == "mujoco") {
+    // The full-body plant's joints and grasp, after every column of the single-rigid-body plant.
+    const auto joints = FullBodyJointNames(config);
+    for (size_t i = 0; i < joints.size(); ++i) {
+      const std::string r = "robot" + std::to_string(i + 1);
+      for (const std::string& j : joints[i]) {
+        cols.push_back(r + "." + j + ".q");
+        cols.push_back(r + "." + j + ".tau");
+      }
+      cols.push_back(r + ".grasp.error");
+      for (int f = 0; f < kNumFeet; ++f) cols.push_back(r + "." + kFootNames[Z(f)] + ".planned_contact");
+    }
+  }
   return cols;
 }
 
@@ -202,6 +216,22 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
   Json& status = j["status_counts"] = Json::object();
   for (int k = 0; k < kNumSqpStatuses; ++k) status[ToString(static_cast<SqpStatus>(k))] = s.status_counts[Z(k)];
   j["used_previous_plan"] = s.used_previous_plan;
+  j["plant"] = s.plant;
+  if (s.full_body) {
+    // The full-body plant: torque saturation per joint group, slip, grasp wrench, touchdowns.
+    Json robots = Json::array();
+    for (const FullBodyRobotStatus& r : s.full_body->robots) {
+      Json sat = Json::object();
+      for (int g = 0; g < kNumJointGroups; ++g) sat[kJointGroupNames[Z(g)]] = r.saturated_steps[Z(g)];
+      robots.push_back(Json{{"saturated_steps", sat},
+                            {"foot_slip_m", r.slip_distance},
+                            {"max_grasp_force_N", r.max_grasp_force},
+                            {"max_grasp_torque_Nm", r.max_grasp_torque},
+                            {"early_touchdowns", r.early_touchdowns},
+                            {"late_touchdowns", r.late_touchdowns}});
+    }
+    j["full_body"] = Json{{"robots", robots}, {"simulator_warnings", s.full_body->simulator_warnings}};
+  }
   return j.dump(2) + "\n";
 }
 
@@ -342,6 +372,16 @@ void RunWriter::OnPlantStep(const PlantStepView& view) {
   for (int b : disturbed_bodies_) {
     put3(plant.disturbance_force_W()[Z(b)]);
     put3(plant.disturbance_torque_W()[Z(b)]);
+  }
+  if (const FullBodyStatus* fb = plant.full_body()) {
+    for (const FullBodyRobotStatus& r : fb->robots) {
+      for (size_t j = 0; j < r.q.size(); ++j) {
+        Put(r.q[j]);
+        Put(r.tau[j]);
+      }
+      Put(r.grasp_error);
+      for (int f = 0; f < kNumFeet; ++f) Put(r.planned_contact[Z(f)] ? 1.0 : 0.0);
+    }
   }
   EndRow(trajectory_, trajectory_path_, trajectory_written_, trajectory_failed_);
   if (++rows_ % flush_every_ == 0) Flush();

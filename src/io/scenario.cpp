@@ -621,14 +621,41 @@ void FillMpc(Table<SimulationConfig>& t) {
   };
 }
 
+void FillFullBody(Table<FullBodySettings>& t) {
+  t.note = "The full-body plant (`plant.model: mujoco`): its MuJoCo model and each robot's whole-body controller.";
+  t.Field("leg_armature", kNonNegative, AT(leg_armature), "kg m²", "reflected rotor inertia of each leg joint");
+  t.Field("arm_armature", kNonNegative, AT(arm_armature), "kg m²", "the same for each arm joint");
+  t.Field("joint_damping", kNonNegative, AT(joint_damping), "N m s/rad", "viscous damping of every joint");
+  t.Field("hfield_spacing", kPositive, AT(hfield_spacing), "m", "height-field grid spacing (ramps, height fields, ditches)");
+  t.Field("ditch_depth", kNonNegative, AT(ditch_depth), "m", "how deep ditches are cut into the ground");
+  t.Field("weld_timeconst", kPositive, AT(weld_timeconst), "s", "time constant of the grasp weld");
+  t.Field("swing_kp", kNonNegative, AT(swing_kp), "N/m", "swing foot stiffness");
+  t.Field("swing_kd", kNonNegative, AT(swing_kd), "N s/m", "swing foot damping");
+  t.Field("stance_kd", kNonNegative, AT(stance_kd), "N s/m", "stance foot damping against slip");
+  t.Field("arm_kp", kNonNegative, AT(arm_kp), "N m/rad", "arm joint stiffness towards the grasp posture");
+  t.Field("arm_kd", kNonNegative, AT(arm_kd), "N m s/rad", "arm joint damping");
+  t.Field("early_contact_progress", kFraction, AT(early_contact_progress), "",
+          "a swing foot touching after this fraction of its swing lands early");
+  t.Field("late_descent_speed", kNonNegative, AT(late_descent_speed), "m/s",
+          "a foot still in the air at its touchdown keeps descending at this speed");
+  t.after = [](const At& a, FullBodySettings& s) {
+    if (auto e = s.Validate(); !e.empty()) a.Fail(e);
+  };
+}
+
 void FillPlant(Table<SimulationConfig>& t) {
-  t.note = "The simulated plant, where it differs from the controller's model.";
+  t.note =
+      "The simulated plant. `plant: srbd` or `plant: mujoco` is short for `plant: {model: ...}`.";
   t.before = [](const At&, SimulationConfig& c) {
     c.plant.mu = c.mpc.ocp.mu;
   };  // the same ground, unless given
-  t.Field("mu", kNonNegative, AT(plant.mu), "", "friction of the cone forces are projected on")
+  t.Field("model", OneOf({"srbd", "mujoco"}, "plant"), AT(plant_model), "",
+          "srbd: the single-rigid-body model (fast, the controller's own equations); mujoco: the articulated "
+          "robots from their presets' URDFs in MuJoCo, each with a whole-body controller");
+  t.Field("mu", kNonNegative, AT(plant.mu), "", "friction: of the cone forces are projected on (srbd), of the feet (mujoco)")
       .Default("`mpc.mu`");
-  t.Field("swing_clearance", kNonNegative, AT(plant.swing_clearance), "m", "apex of the logged swing");
+  t.Field("swing_clearance", kNonNegative, AT(plant.swing_clearance), "m", "apex of the swing foot's spline");
+  t.Map("full_body", Of<FillFullBody>(), AT(full_body), "the full-body plant");
 }
 
 void FillFailures(Table<FailureThresholds>& t) {
@@ -638,6 +665,8 @@ void FillFailures(Table<FailureThresholds>& t) {
   t.Field("leg_margin", kNonNegative, AT(leg_margin), "m", "allowed stance-leg excess over leg_reach");
   t.Field("fall_height_fraction", kFraction, AT(fall_height_fraction), "",
           "fallen below this fraction of nominal_height above the terrain");
+  t.Field("grasp_tolerance", kPositive, AT(grasp_tolerance), "m",
+          "plant mujoco: a grasp whose weld is violated by more than this is torn (check grasp_torn)");
   t.Field("max_tilt_deg",
           Codec<double>{kTilt.type, [](const At& a) { return kTilt.read(a) * kPi / 180.0; },
                         [](const double& rad) { return Json(rad * 180.0 / kPi); }},
@@ -822,6 +851,7 @@ void ReadRobots(const At& a, Scenario& s) {
     c.team.payload.handles.push_back(e.handle);
     c.gaits.push_back(std::move(e.schedule));
     s.presets.push_back(e.preset);
+    c.presets.push_back(e.preset);
   }
   if (auto e = ValidateTeam(c.team); !e.empty()) a.Fail(e);
 }
@@ -1100,7 +1130,19 @@ void FillScenario(Table<Scenario>& t) {
           "time from which the payload velocity error is averaged");
   t.Field("gravity", kVec3, AT(config.team.gravity), "m/s²", "world frame");
   t.Map("mpc", Of<FillMpc>(), AT(config), "the controller");
-  t.Map("plant", Of<FillPlant>(), AT(config), "the simulated plant");
+  t.Custom(
+       "plant", "srbd | mujoco | map", "", "the simulated plant",
+       [](const At& a, Scenario& s) {
+         if (a && a.node.IsScalar()) {
+           s.config.plant_model = OneOf({"srbd", "mujoco"}, "plant").read(a);
+           s.config.plant.mu = s.config.mpc.ocp.mu;
+         } else {
+           Of<FillPlant>().Read(a, s.config);
+         }
+       },
+       [](const Scenario& s) { return Of<FillPlant>().Write(s.config); })
+      .Sub([](const std::string& p, int level, Doc& d) { Of<FillPlant>().Document(p, "", level, d); })
+      .always = true;
   t.Map("failures", Of<FillFailures>(), AT(config.failures), "failure checks");
   t.Map("payload", Of<FillPayload>(), AT(config), "the payload, as the controller knows it");
   t.Custom("robots", "list of maps", "", "the team, robot 1 first", ReadRobots, WriteRobots)
@@ -1149,6 +1191,17 @@ void FillScenario(Table<Scenario>& t) {
       }
     }
     if (c.commands.empty()) c.commands.push_back(CommandSegment{});
+    if (c.plant_model == "mujoco") {
+      if (auto note = UsePhysicalPayloadInertia(c); !note.empty()) {
+        const At p = a["payload"]["inertia"];
+        (p ? p : a).Warn(note);
+      }
+      for (size_t i = 0; i < c.presets.size(); ++i) {
+        if (c.presets[i].empty()) {
+          a["robots"][i].Fail("needs a preset: plant mujoco builds each robot from its preset's URDFs");
+        }
+      }
+    }
     if (!std::isfinite(c.payload_initial_position.z())) {  // resting at the height the controller would pick
       PlanarPose pose;
       pose.xy = c.payload_initial_position.head<2>();

@@ -268,6 +268,16 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
   details.lumped_mass = lumped.mass;
   details.lumped_inertia = lumped.inertia;
   details.arm_stretched_length = stretched;
+  details.urdf = resolve(in.RequiredString(root, "", "urdf"));
+  details.stance_hip = hip;
+  details.stance_thigh = thigh;
+  details.stance_calf = calf;
+  details.arm_urdf = arm_urdf;
+  details.arm_mount = X_TA;
+  details.arm_joints = arm_q;
+  details.hand_link = hand_link;
+  details.hand_point = hand_point_L;
+  details.com_T = lumped.com;
   for (int f = 0; f < kNumFeet; ++f) {
     const auto i = static_cast<size_t>(f);
     robot.hip_B[i] = quad->hip_T[i] - lumped.com;

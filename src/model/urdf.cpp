@@ -1,5 +1,5 @@
-// URDF reading and mass lumping (tinyxml2). Only what the presets need: links' <inertial> and the
-// first <collision> box, joints' origin, axis, type, parent and child.
+// URDF reading and mass lumping (tinyxml2): links' <inertial> and <collision> primitives (box,
+// cylinder, sphere; meshes are skipped), joints' origin, axis, type, parent, child, limits and dynamics.
 #include <tinyxml2.h>
 
 #include <cerrno>
@@ -11,40 +11,12 @@
 #include <sstream>
 
 #include "caravan/model/presets.hpp"
+#include "caravan/model/urdf.hpp"
 
 namespace caravan {
 namespace {
 
 using Iso3 = Eigen::Isometry3d;
-
-struct UrdfInertial {
-  double mass = 0.0;              // [kg]
-  Iso3 X_LI = Iso3::Identity();   // inertial frame I in the link frame L
-  Mat3 inertia_I = Mat3::Zero();  // about the link's CoM, I axes [kg m^2]
-};
-
-struct UrdfLink {
-  std::string name;
-  std::optional<UrdfInertial> inertial;
-  std::optional<Vec3> box_size;
-};
-
-enum class JointType { kFixed, kRevolute, kPrismatic };
-
-struct UrdfJoint {
-  std::string name;
-  JointType type = JointType::kFixed;
-  std::string parent;
-  std::string child;
-  Iso3 X_PJ = Iso3::Identity();  // joint frame (= child link frame at zero) in the parent frame
-  Vec3 axis = Vec3::UnitX();     // unit, joint frame
-};
-
-struct UrdfTree {
-  std::string robot_name;
-  std::vector<UrdfLink> links;
-  std::vector<UrdfJoint> joints;
-};
 
 class ParseError {
  public:
@@ -138,14 +110,31 @@ UrdfLink ParseLink(const tinyxml2::XMLElement* e) {
     inertial.inertia_I << ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz;
     link.inertial = inertial;
   }
-  if (const auto* collision = e->FirstChildElement("collision")) {
-    if (const auto* geometry = collision->FirstChildElement("geometry")) {
-      if (const auto* box = geometry->FirstChildElement("box")) {
-        if (const char* size = box->Attribute("size")) {
-          link.box_size = ParseVec3(size, where + "/collision/geometry/box@size");
-        }
-      }
+  for (const auto* collision = e->FirstChildElement("collision"); collision;
+       collision = collision->NextSiblingElement("collision")) {
+    const auto* geometry = collision->FirstChildElement("geometry");
+    if (geometry == nullptr) continue;
+    const std::string cw = where + "/collision/geometry";
+    UrdfCollision c;
+    c.X_LG = ParseOrigin(collision, where + "/collision");
+    if (const auto* box = geometry->FirstChildElement("box")) {
+      const char* size = box->Attribute("size");
+      if (size == nullptr) throw ParseError(cw + "/box has no size");
+      c.shape = UrdfShape::kBox;
+      c.size = ParseVec3(size, cw + "/box@size");
+      if (!link.box_size) link.box_size = c.size;
+    } else if (const auto* cyl = geometry->FirstChildElement("cylinder")) {
+      c.shape = UrdfShape::kCylinder;
+      c.size = Vec3(ParseDouble(cyl, "radius", cw + "/cylinder", std::nullopt),
+                    ParseDouble(cyl, "length", cw + "/cylinder", std::nullopt), 0.0);
+    } else if (const auto* sph = geometry->FirstChildElement("sphere")) {
+      c.shape = UrdfShape::kSphere;
+      c.size = Vec3(ParseDouble(sph, "radius", cw + "/sphere", std::nullopt), 0.0, 0.0);
+    } else {
+      continue;  // a mesh: not needed (the shipped URDFs collide with primitives only)
     }
+    if (!(c.size.minCoeff() >= 0.0) || !(c.size.x() > 0.0)) throw ParseError(cw + " has a non-positive size");
+    link.collisions.push_back(c);
   }
   return link;
 }
@@ -180,6 +169,20 @@ UrdfJoint ParseJoint(const tinyxml2::XMLElement* e) {
   joint.parent = link_of("parent");
   joint.child = link_of("child");
   joint.X_PJ = ParseOrigin(e, where);
+  if (t == "continuous") joint.continuous = true;
+  if (const auto* limit = e->FirstChildElement("limit"); limit != nullptr && joint.type != JointType::kFixed) {
+    joint.effort = ParseDouble(limit, "effort", where + "/limit", 0.0);
+    joint.velocity = ParseDouble(limit, "velocity", where + "/limit", 0.0);
+    if (!joint.continuous) {
+      joint.lower = ParseDouble(limit, "lower", where + "/limit", 0.0);
+      joint.upper = ParseDouble(limit, "upper", where + "/limit", 0.0);
+      joint.limited = joint.upper > joint.lower;
+    }
+  }
+  if (const auto* dyn = e->FirstChildElement("dynamics")) {
+    joint.damping = ParseDouble(dyn, "damping", where + "/dynamics", 0.0);
+    joint.friction = ParseDouble(dyn, "friction", where + "/dynamics", 0.0);
+  }
   if (const auto* axis = e->FirstChildElement("axis")) {
     if (const char* xyz = axis->Attribute("xyz")) {
       const Vec3 a = ParseVec3(xyz, where + "/axis@xyz");
@@ -314,6 +317,15 @@ UrdfBody Lump(const UrdfTree& tree, const std::map<std::string, double>& joint_p
 }
 
 }  // namespace
+
+std::optional<UrdfTree> ReadUrdf(const std::string& path, std::string* error) {
+  try {
+    return ParseUrdfFile(path);
+  } catch (const ParseError& e) {
+    if (error != nullptr) *error = e.what();
+    return std::nullopt;
+  }
+}
 
 std::optional<UrdfBody> LumpUrdf(const std::string& path,
                                  const std::map<std::string, double>& joint_positions, std::string* error) {

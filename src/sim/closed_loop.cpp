@@ -1,5 +1,7 @@
 #include "caravan/sim/closed_loop.hpp"
 
+#include "caravan/sim/mujoco_plant.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -23,6 +25,12 @@ double WrapAngle(double a) {
 
 SimulationConfig Validated(SimulationConfig config) {
   if (auto e = config.Validate(); !e.empty()) throw std::invalid_argument(e);
+  if (config.plant_model == "mujoco") {
+    // Reach (8a)-(8b) is the single-rigid-body model's limit; the articulated robot's joints and the
+    // weld are the real ones, checked by fallen and grasp_torn. Counted, never fatal there.
+    config.failures.fatal[static_cast<size_t>(FailureCheck::kGripLost)] = false;
+    config.failures.fatal[static_cast<size_t>(FailureCheck::kLegOverextension)] = false;
+  }
   if (auto e = config.mpc.Validate(); !e.empty()) throw std::invalid_argument(e);
   return config;
 }
@@ -40,6 +48,14 @@ PlantSettings PlantSettingsFor(const SimulationConfig& config) {
   PlantSettings s = config.plant;
   s.touchdown_time_tolerance = config.mpc.ocp.dt + 2.0 / s.rate;
   return s;
+}
+
+std::unique_ptr<Plant> MakePlant(const SimulationConfig& config) {
+  if (config.plant_model == "mujoco") {
+    return std::make_unique<MujocoPlant>(config, InitialGaits(config.gaits), PlantSettingsFor(config));
+  }
+  return std::make_unique<SrbdPlant>(PlantTeam(config), config.terrain, InitialGaits(config.gaits),
+                                     PlantSettingsFor(config), config.disturbances);
 }
 
 // The payload reference of `plan` at `time`, interpolated between its stages.
@@ -68,8 +84,7 @@ ClosedLoop::ClosedLoop(SimulationConfig config)
     : config_(Validated(std::move(config))),
       mpc_(std::make_unique<Mpc>(config_.team, config_.terrain, InitialGaits(config_.gaits), CommandSchedule{},
                                  config_.mpc)),
-      plant_(PlantTeam(config_), config_.terrain, InitialGaits(config_.gaits), PlantSettingsFor(config_),
-             config_.disturbances) {
+      plant_(MakePlant(config_)) {
   // A scripted gait change is sent one horizon (plus the sample before stage 0) ahead, so that the
   // plan sees it coming over its whole horizon, as it would from a mission plan.
   const double lookahead = (config_.mpc.ocp.horizon + 1) * config_.mpc.ocp.dt;
@@ -85,6 +100,7 @@ ClosedLoop::ClosedLoop(SimulationConfig config)
   // Same shapes as the controller's plan, so that copying one in delay mode does not allocate.
   delayed_active_ = mpc_->plan();
   delayed_pending_ = mpc_->plan();
+  grasp_errors_.assign(Z(config_.team.num_robots()), 0.0);
   solve_ms_.reserve(Z(static_cast<int>(std::ceil(config_.duration * config_.mpc_rate)) + 8));
 }
 
@@ -95,7 +111,7 @@ void ClosedLoop::SetTargets(const MpcPlan& plan) {
   for (int i = 0; i < R; ++i) {
     for (int f = 0; f < kNumFeet; ++f) {
       const PlannedFoothold& td = plan.next_touchdown[Z(i)][Z(f)];
-      if (td.valid && td.p_W.allFinite()) plant_.SetTouchdownTarget(i + 1, f, td.p_W, td.time);
+      if (td.valid && td.p_W.allFinite()) plant_->SetTouchdownTarget(i + 1, f, td.p_W, td.time);
     }
   }
 }
@@ -111,7 +127,7 @@ void ClosedLoop::SendScheduledChanges(double time) {
   while (next_gait_event_ < gait_events_.size() && gait_events_[next_gait_event_].send_time <= time + 1e-9) {
     const GaitEvent& e = gait_events_[next_gait_event_++];
     mpc_->ChangeGait(e.robot, e.gait, e.at);
-    plant_.ChangeGait(e.robot, e.gait, e.at);
+    plant_->ChangeGait(e.robot, e.gait, e.at);
   }
 }
 
@@ -121,7 +137,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   std::vector<std::array<Vec3, kNumFeet>> feet0;
   TeamInput u0;
   InitialTeamState(config_, x0, feet0, u0);
-  plant_.Reset(x0, feet0);
+  plant_->Reset(x0, feet0);
   solve_ms_.clear();
 
   const long last_step = std::lround(config_.duration * config_.plant.rate);
@@ -142,9 +158,12 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
 
   const auto wall_start = Clock::now();
   for (long k = 0;; ++k) {
-    const double t = plant_.time();
-    CheckFailures(plant_.team(), plant_.terrain(), config_.failures, t, plant_.state(), plant_.feet_W(),
-                  plant_.contacts(), report);
+    const double t = plant_->time();
+    if (const FullBodyStatus* fb = plant_->full_body()) {
+      for (size_t i = 0; i < fb->robots.size(); ++i) grasp_errors_[i] = fb->robots[i].grasp_error;
+    }
+    CheckFailures(plant_->team(), plant_->terrain(), config_.failures, t, plant_->state(), plant_->feet_W(),
+                  plant_->contacts(), report, plant_->full_body() ? &grasp_errors_ : nullptr);
     for (int c = 0; c < kNumFailureChecks; ++c) {
       if (report.fired[Z(c)]) ++sum.failure_counts[Z(c)];
     }
@@ -153,7 +172,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     if (!fatal && k < last_step && t >= next_mpc_time - 1e-9) {
       SendScheduledChanges(t);
       const auto t_solve = Clock::now();
-      const MpcPlan& plan = mpc_->Step(t, plant_.state(), plant_.feet_W());
+      const MpcPlan& plan = mpc_->Step(t, plant_->state(), plant_->feet_W());
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t_solve).count();
       const MpcStats& stats = mpc_->stats();
       ++sum.mpc_steps;
@@ -182,10 +201,10 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     }
 
     // Zero-order hold of the plan in force; before any plan (delay mode) the standing input.
-    plant_.ApplyInputs(active ? active->InputAt(t) : u0);
+    plant_->ApplyInputs(active ? active->InputAt(t) : u0);
     if (active) ReferenceAt(*active, t, ref, ref_yaw);
 
-    const BodyState& payload = plant_.state()[0];
+    const BodyState& payload = plant_->state()[0];
     if (payload.p.allFinite()) {
       const double e_pos = (payload.p.head<2>() - ref.p.head<2>()).norm();
       const double e_yaw = std::abs(WrapAngle(Yaw(payload.q) - ref_yaw));
@@ -205,7 +224,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       }
     }
     ++sum.plant_steps;
-    if (observer) observer->OnPlantStep(PlantStepView{plant_, ref, ref_yaw});
+    if (observer) observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw});
 
     if (fatal) {
       sum.outcome = RunOutcome::kFailed;
@@ -217,11 +236,11 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       sum.outcome = RunOutcome::kInterrupted;
       break;
     }
-    plant_.Advance();
+    plant_->Advance();
   }
   sum.wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
 
-  sum.simulated_time = plant_.time();
+  sum.simulated_time = plant_->time();
   sum.real_time_factor = sum.wall_time > 0.0 ? sum.simulated_time / sum.wall_time : 0.0;
   const double n = static_cast<double>(std::max<long>(sum.plant_steps, 1));
   sum.position_error_rms = std::sqrt(pos_sq / n);
@@ -229,12 +248,14 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   sum.velocity_error_mean =
       vel_samples > 0 ? vel_sum / static_cast<double>(vel_samples) : std::numeric_limits<double>::quiet_NaN();
   if (vel_samples == 0) sum.velocity_error_max = std::numeric_limits<double>::quiet_NaN();
-  sum.friction_removed_impulse = plant_.friction_removed_impulse();
-  sum.friction_clipped_steps = plant_.friction_clipped_steps();
-  sum.swing_force_impulse = plant_.swing_force_impulse();
-  sum.landings = plant_.landings();
-  sum.fallback_landings = plant_.fallback_landings();
-  sum.payload_final_position = plant_.state()[0].p;
+  sum.friction_removed_impulse = plant_->friction_removed_impulse();
+  sum.friction_clipped_steps = plant_->friction_clipped_steps();
+  sum.swing_force_impulse = plant_->swing_force_impulse();
+  sum.landings = plant_->landings();
+  sum.fallback_landings = plant_->fallback_landings();
+  sum.payload_final_position = plant_->state()[0].p;
+  sum.plant = plant_->Kind();
+  if (const FullBodyStatus* fb = plant_->full_body()) sum.full_body = *fb;
   if (!solve_ms_.empty()) {
     std::vector<double> sorted = solve_ms_;
     std::sort(sorted.begin(), sorted.end());

@@ -10,7 +10,7 @@ namespace {
 inline size_t Z(int i) { return static_cast<size_t>(i); }
 
 constexpr std::array<const char*, kNumFailureChecks> kCheckNames = {
-    "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite"};
+    "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn"};
 
 bool Finite(const BodyState& b) {
   return b.p.allFinite() && b.q.coeffs().allFinite() && b.v.allFinite() && b.w.allFinite();
@@ -45,6 +45,7 @@ std::string FailureThresholds::Validate() const {
     return "failures.fall_height_fraction must be in [0, 1)";
   }
   if (!(max_tilt > 0.0 && max_tilt <= 3.14159265358979323846)) return "failures.max_tilt must be in (0, 180] degrees";
+  if (!(grasp_tolerance > 0.0) || !std::isfinite(grasp_tolerance)) return "failures.grasp_tolerance must be positive";
   return {};
 }
 
@@ -78,6 +79,9 @@ std::string Describe(const FailureEvent& e) {
         std::snprintf(buf, sizeof buf, "CoM %.3f m above the terrain, below the bound %.3f m", e.value, e.limit);
       }
       break;
+    case FailureCheck::kGraspTorn:
+      std::snprintf(buf, sizeof buf, "grasp weld violated by %.3f m, beyond grasp_tolerance %.3f m", e.value, e.limit);
+      break;
     case FailureCheck::kNonFinite:
     default:
       std::snprintf(buf, sizeof buf, "state is not finite");
@@ -101,7 +105,7 @@ const FailureEvent* FailureReport::FirstFatal(const FailureThresholds& threshold
 
 void CheckFailures(const TeamDescription& team, const Terrain& terrain, const FailureThresholds& th, double time,
                    const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W,
-                   const TeamContacts& contacts, FailureReport& report) {
+                   const TeamContacts& contacts, FailureReport& report, const std::vector<double>* grasp_errors) {
   report.fired.fill(false);
   const int R = team.num_robots();
   const BodyState& x0 = x[0];
@@ -150,6 +154,10 @@ void CheckFailures(const TeamDescription& team, const Terrain& terrain, const Fa
         const double out = r >= 0 ? terrain.allowed_regions[Z(r)].SignedDistance(p_foot) : 0.0;
         Fire(report, FailureCheck::kFootOutsideRegions, i, f, time, out, 0.0, r);
       }
+    }
+    if (grasp_errors != nullptr && Z(i - 1) < grasp_errors->size()) {
+      const double e = (*grasp_errors)[Z(i - 1)];
+      if (!(e <= th.grasp_tolerance)) Fire(report, FailureCheck::kGraspTorn, i, -1, time, e, th.grasp_tolerance);
     }
   }
 }

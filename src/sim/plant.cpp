@@ -32,6 +32,26 @@ std::string PlantSettings::Validate() const {
   return {};
 }
 
+std::string FullBodySettings::Validate() const {
+  const std::pair<const char*, double> positive[] = {
+      {"hfield_spacing", hfield_spacing}, {"weld_timeconst", weld_timeconst}};
+  for (const auto& [name, v] : positive) {
+    if (!(v > 0.0) || !std::isfinite(v)) return std::string("full_body.") + name + " must be positive and finite";
+  }
+  const std::pair<const char*, double> non_negative[] = {
+      {"leg_armature", leg_armature}, {"arm_armature", arm_armature}, {"joint_damping", joint_damping},
+      {"ditch_depth", ditch_depth},   {"swing_kp", swing_kp},         {"swing_kd", swing_kd},
+      {"stance_kd", stance_kd},       {"arm_kp", arm_kp},             {"arm_kd", arm_kd},
+      {"late_descent_speed", late_descent_speed}};
+  for (const auto& [name, v] : non_negative) {
+    if (!(v >= 0.0) || !std::isfinite(v)) return std::string("full_body.") + name + " must be non-negative and finite";
+  }
+  if (!(early_contact_progress >= 0.0 && early_contact_progress <= 1.0)) {
+    return "full_body.early_contact_progress must be in [0, 1]";
+  }
+  return {};
+}
+
 Vec3 ProjectOntoFrictionCone(const Vec3& f, const Vec3& n, double mu) {
   const double f_n = f.dot(n);
   const Vec3 f_t = f - f_n * n;
@@ -90,7 +110,6 @@ Plant::Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> ga
                                   std::lround((dist.start_time + dist.duration) * settings_.rate)});
   }
   x_.assign(Z(R + 1), BodyState{});
-  acc_.assign(Z(R + 1), BodyAcceleration{});
   feet_.assign(Z(R), {});
   feet_W_.assign(Z(R), ZeroVec3s());
   contacts_.assign(Z(R), ContactFlags{});
@@ -106,7 +125,18 @@ bool Plant::HasDisturbance(int body) const {
   return false;
 }
 
-void Plant::Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W) {
+SrbdPlant::SrbdPlant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, PlantSettings settings,
+                     std::vector<Disturbance> disturbances)
+    : Plant(std::move(team), std::move(terrain), std::move(gaits), settings, std::move(disturbances)) {
+  acc_.assign(x_.size(), BodyAcceleration{});
+}
+
+void SrbdPlant::Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W) {
+  ResetCommon(x, feet_W);
+  UpdateFeet(true);
+}
+
+void Plant::ResetCommon(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W) {
   const int R = team_.num_robots();
   if (static_cast<int>(x.size()) != R + 1 || static_cast<int>(feet_W.size()) != R) {
     throw std::invalid_argument("Plant::Reset: the state needs R+1 bodies and the feet R robots");
@@ -130,7 +160,17 @@ void Plant::Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFee
   for (auto& a : applied_) a = RobotInput{};
   for (auto& v : extra_force_W_) v.setZero();
   for (auto& v : extra_torque_W_) v.setZero();
-  UpdateFeet(true);
+}
+
+void Plant::UpdateDisturbances() {
+  for (auto& v : extra_force_W_) v.setZero();
+  for (auto& v : extra_torque_W_) v.setZero();
+  for (size_t d = 0; d < disturbances_.size(); ++d) {
+    if (step_ >= disturbance_steps_[d][0] && step_ < disturbance_steps_[d][1]) {
+      extra_force_W_[Z(disturbances_[d].body)] += disturbances_[d].force_W;
+      extra_torque_W_[Z(disturbances_[d].body)] += disturbances_[d].torque_W;
+    }
+  }
 }
 
 void Plant::SetTouchdownTarget(int robot, int foot, const Vec3& p_W, double time) {
@@ -147,7 +187,7 @@ Vec3 Plant::HipOnTerrain(int robot, int foot) const {
   return hip;
 }
 
-void Plant::UpdateFeet(bool at_reset) {
+void SrbdPlant::UpdateFeet(bool at_reset) {
   const double t = time();
   const int R = team_.num_robots();
   for (int i = 0; i < R; ++i) {
@@ -203,7 +243,7 @@ void Plant::ChangeGait(int robot, const Gait& gait, double time) {
   schedule.ChangeGait(time, gait);
 }
 
-void Plant::ApplyInputs(const TeamInput& u) {
+void SrbdPlant::ApplyInputs(const TeamInput& u) {
   const int R = team_.num_robots();
   const double mu = settings_.mu;
   bool clipped = false;
@@ -238,21 +278,14 @@ void Plant::ApplyInputs(const TeamInput& u) {
     ai.tau_h = ui.tau_h;
   }
   if (clipped) ++clipped_steps_;
-  for (auto& v : extra_force_W_) v.setZero();
-  for (auto& v : extra_torque_W_) v.setZero();
-  for (size_t d = 0; d < disturbances_.size(); ++d) {
-    if (step_ >= disturbance_steps_[d][0] && step_ < disturbance_steps_[d][1]) {
-      extra_force_W_[Z(disturbances_[d].body)] += disturbances_[d].force_W;
-      extra_torque_W_[Z(disturbances_[d].body)] += disturbances_[d].torque_W;
-    }
-  }
+  UpdateDisturbances();
   // (2a)-(3b) with the applied wrenches.
   ContinuousDynamics(team_, x_, applied_, contacts_, acc_, &extra_force_W_, &extra_torque_W_);
   inputs_applied_ = true;
 }
 
-void Plant::Advance() {
-  if (!inputs_applied_) throw std::logic_error("Plant::Advance needs ApplyInputs first");
+void SrbdPlant::Advance() {
+  if (!inputs_applied_) throw std::logic_error("SrbdPlant::Advance needs ApplyInputs first");
   for (size_t b = 0; b < x_.size(); ++b) {
     BodyState& xb = x_[b];
     xb.v += h_ * acc_[b].a;               // velocities first ...

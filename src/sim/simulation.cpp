@@ -1,5 +1,8 @@
 #include "caravan/sim/simulation.hpp"
 
+#include <Eigen/Eigenvalues>
+#include <sstream>
+
 #include <cmath>
 #include <Eigen/Geometry>
 
@@ -26,9 +29,51 @@ TeamDescription PlantTeam(const SimulationConfig& config) {
   return team;
 }
 
+bool IsPhysicalInertia(const Mat3& inertia) {
+  Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (inertia + inertia.transpose()));
+  const Vec3 d = es.eigenvalues();
+  if (!(d.minCoeff() > 0.0)) return false;
+  const double tol = 1e-9 * d.maxCoeff();
+  return d[0] + d[1] >= d[2] - tol && d[0] + d[2] >= d[1] - tol && d[1] + d[2] >= d[0] - tol;
+}
+
+Mat3 SolidBoxInertia(double mass, const Vec3& s) {
+  const double k = mass / 12.0;
+  return Vec3(k * (s.y() * s.y() + s.z() * s.z()), k * (s.x() * s.x() + s.z() * s.z()),
+              k * (s.x() * s.x() + s.y() * s.y()))
+      .asDiagonal();
+}
+
+std::string UsePhysicalPayloadInertia(SimulationConfig& config) {
+  if (config.plant_model != "mujoco") return {};
+  PayloadDescription& p = config.team.payload;
+  if (IsPhysicalInertia(p.inertia)) return {};
+  const Mat3 old = p.inertia;
+  p.inertia = SolidBoxInertia(p.mass, p.size);
+  if (config.mismatch.payload_inertia && !IsPhysicalInertia(*config.mismatch.payload_inertia)) {
+    config.mismatch.payload_inertia = SolidBoxInertia(config.mismatch.payload_mass.value_or(p.mass), p.size);
+  }
+  std::ostringstream os;
+  os << "payload.inertia diag(" << old(0, 0) << ", " << old(1, 1) << ", " << old(2, 2)
+     << ") kg m^2 is no rigid body's (triangle inequality); on plant mujoco the controller and the plant use the solid "
+     << p.size.x() << " x " << p.size.y() << " x " << p.size.z() << " m box's diag(" << p.inertia(0, 0) << ", "
+     << p.inertia(1, 1) << ", " << p.inertia(2, 2) << ")";
+  return os.str();
+}
+
 std::string SimulationConfig::Validate() const {
   if (auto e = ValidateTeam(team); !e.empty()) return e;
   if (auto e = ValidateTeam(PlantTeam(*this)); !e.empty()) return "mismatch: " + e;
+  if (plant_model != "srbd" && plant_model != "mujoco") {
+    return "plant.model must be \"srbd\" or \"mujoco\" (got \"" + plant_model + "\")";
+  }
+  if (plant_model == "mujoco") {
+    if (presets.size() != team.robots.size()) return "plant mujoco needs a preset for every robot";
+    for (size_t i = 0; i < presets.size(); ++i) {
+      if (presets[i].empty()) return "plant mujoco: robot " + std::to_string(i + 1) + " has no preset";
+    }
+    if (auto e = full_body.Validate(); !e.empty()) return e;
+  }
   if (solve_time.source != "model" && solve_time.source != "wall_clock") {
     return "mpc.solve_time.source must be \"model\" or \"wall_clock\" (got \"" + solve_time.source + "\")";
   }

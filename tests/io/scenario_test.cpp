@@ -410,7 +410,12 @@ TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToT
   // Written by `caravan run scenarios/push.yaml` before the penalty was split by family.
   const Scenario old = LoadScenarioFile(
       (fs::path(CARAVAN_SOURCE_DIR) / "tests" / "io" / "data" / "push_config_single_penalty.json").string());
-  const Scenario push = LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "push.yaml").string());
+  Scenario push = LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "push.yaml").string());
+  // Its failures.fatal lists the six checks of its day: grasp_torn (the full-body plant's, added
+  // since) is therefore counted, not fatal, for it; everything else is the same.
+  EXPECT_TRUE(push.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)]);
+  EXPECT_FALSE(old.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)]);
+  push.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)] = false;
   EXPECT_EQ(ScenarioToJson(old), ScenarioToJson(push));
   EXPECT_EQ(old.warnings.size(), 1u);
 }

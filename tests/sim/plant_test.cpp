@@ -53,7 +53,7 @@ TEST(Plant, BodiesWithoutContactForcesFallFreelyAtTheFineStep) {
   const Gait pronk = Gait::Pronk(0.4, 0.5);
   PlantSettings settings;
   settings.rate = 1000.0;
-  Plant plant(team, Terrain{}, {GaitSchedule(pronk, 0.5), GaitSchedule(Gait::Stand())}, settings);
+  SrbdPlant plant(team, Terrain{}, {GaitSchedule(pronk, 0.5), GaitSchedule(Gait::Stand())}, settings);
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
   TeamInput u_nominal;
@@ -81,7 +81,7 @@ TEST(Plant, BodiesWithoutContactForcesFallFreelyAtTheFineStep) {
 
 TEST(Plant, StanceFeetDoNotMoveWhileInStance) {
   const TeamDescription team = TwoRobotTeam();
-  Plant plant(team, Terrain{}, {GaitSchedule(Gait::Trot(0.5, 0.6)), GaitSchedule(Gait::Trot(0.5, 0.6), 0.25)});
+  SrbdPlant plant(team, Terrain{}, {GaitSchedule(Gait::Trot(0.5, 0.6)), GaitSchedule(Gait::Trot(0.5, 0.6), 0.25)});
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
   TeamInput u;
@@ -120,7 +120,7 @@ TEST(Plant, LandsAtThePlannedFootholdOrRecordsTheFallback) {
   Terrain terrain;
   terrain.height = std::make_shared<RampTerrain>(1.0, 0.3, 5.0);  // not flat: landings snap to it
   GaitSchedule gait(trot);
-  Plant plant(team, terrain, {gait, gait});
+  SrbdPlant plant(team, terrain, {gait, gait});
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
   TeamInput u;
@@ -152,7 +152,7 @@ TEST(Plant, LandsAtThePlannedFootholdOrRecordsTheFallback) {
 TEST(Plant, TargetForADifferentTouchdownIsNotUsed) {
   const TeamDescription team = TwoRobotTeam();
   const GaitSchedule gait(Gait::Trot(0.5, 0.6));
-  Plant plant(team, Terrain{}, {gait, gait});
+  SrbdPlant plant(team, Terrain{}, {gait, gait});
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
   TeamInput u;
@@ -206,7 +206,7 @@ TEST(Plant, ReportsTheForceTheConeCutOff) {
   const TeamDescription team = TwoRobotTeam();
   PlantSettings settings;
   settings.mu = 0.5;
-  Plant plant(team, Terrain{}, {GaitSchedule(Gait::Stand()), GaitSchedule(Gait::Stand())}, settings);
+  SrbdPlant plant(team, Terrain{}, {GaitSchedule(Gait::Stand()), GaitSchedule(Gait::Stand())}, settings);
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
   TeamInput u;
@@ -232,7 +232,7 @@ TEST(Plant, DisturbanceChangesMomentumByForceTimesDuration) {
   const Vec3 force(10.0, -20.0, 30.0), push(0.0, 164.0, 0.0);
   std::vector<Disturbance> disturbances = {{0, 0.1, 0.25, force, Vec3::Zero()},
                                            {1, 0.2, 0.2, push, Vec3::Zero()}};
-  Plant plant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, PlantSettings{}, disturbances);
+  SrbdPlant plant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, PlantSettings{}, disturbances);
   EXPECT_TRUE(plant.HasDisturbance(0));
   EXPECT_TRUE(plant.HasDisturbance(1));
   EXPECT_FALSE(plant.HasDisturbance(2));
@@ -263,7 +263,7 @@ TEST(Plant, TorqueDisturbanceChangesAngularMomentum) {
   TeamDescription team = TwoRobotTeam();
   team.payload.inertia = Vec3(2.0, 2.0, 2.0).asDiagonal();  // isotropic: no gyroscopic term
   const Vec3 torque(0.0, 0.0, 4.0);
-  Plant plant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, PlantSettings{},
+  SrbdPlant plant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, PlantSettings{},
               {Disturbance{0, 0.0, 0.3, Vec3::Zero(), torque}});
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
@@ -295,7 +295,7 @@ TEST(Plant, StepAndChecksDoNotAllocate) {
   const TeamDescription team = TwoRobotTeam();
   Terrain terrain;
   terrain.ditches.push_back(Ditch{1.0, 0.0, -5.0, 0.2});
-  Plant plant(team, terrain, {GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl())}, PlantSettings{},
+  SrbdPlant plant(team, terrain, {GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl())}, PlantSettings{},
               {Disturbance{1, 0.1, 0.2, Vec3(0, 50, 0), Vec3::Zero()}});
   TeamState x;
   std::vector<std::array<Vec3, kNumFeet>> feet;
@@ -317,13 +317,13 @@ TEST(Plant, StepAndChecksDoNotAllocate) {
 
 TEST(Plant, RejectsInconsistentSetups) {
   const TeamDescription team = TwoRobotTeam();
-  EXPECT_THROW(Plant(team, Terrain{}, {GaitSchedule()}), std::invalid_argument);
+  EXPECT_THROW(SrbdPlant(team, Terrain{}, {GaitSchedule()}), std::invalid_argument);
   PlantSettings bad;
   bad.rate = -1.0;
-  EXPECT_THROW(Plant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, bad), std::invalid_argument);
-  EXPECT_THROW(Plant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, PlantSettings{}, {Disturbance{3, 0, 1}}),
+  EXPECT_THROW(SrbdPlant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, bad), std::invalid_argument);
+  EXPECT_THROW(SrbdPlant(team, Terrain{}, {GaitSchedule(), GaitSchedule()}, PlantSettings{}, {Disturbance{3, 0, 1}}),
                std::invalid_argument);
-  Plant ok(team, Terrain{}, {GaitSchedule(), GaitSchedule()});
+  SrbdPlant ok(team, Terrain{}, {GaitSchedule(), GaitSchedule()});
   EXPECT_THROW(ok.Advance(), std::logic_error);
 }
 

@@ -80,6 +80,15 @@ struct RobotPresetDetails {
   double lumped_mass = 0.0;                         ///< quadruped + arm before overrides [kg]
   Mat3 lumped_inertia = Mat3::Zero();               ///< about the lumped CoM, before overrides [kg m^2]
   double arm_stretched_length = 0.0;                ///< shoulder to hand point with the arm straight [m]
+  // What the full-body plant needs to rebuild the articulated robot (sim/mujoco_model.hpp).
+  std::string urdf;                                 ///< the quadruped's URDF (resolved path)
+  double stance_hip = 0.0, stance_thigh = 0.0, stance_calf = 0.0;  ///< nominal leg angles [rad]
+  std::string arm_urdf;                             ///< the arm's URDF (resolved path)
+  Eigen::Isometry3d arm_mount = Eigen::Isometry3d::Identity();  ///< arm root frame in the trunk frame
+  std::map<std::string, double> arm_joints;         ///< nominal arm angles [rad]
+  std::string hand_link;                            ///< the arm link that holds the handle
+  Vec3 hand_point = Vec3::Zero();                   ///< grasp point in hand_link [m]
+  Vec3 com_T = Vec3::Zero();                        ///< lumped CoM (legs and arm at their nominal pose), trunk frame [m]
 };
 
 /// LoadRobotPreset, keeping the intermediate results.

@@ -13,7 +13,8 @@ namespace caravan {
 
 class ClosedLoop {
  public:
-  /// Builds the controller (with config.team) and the plant (with PlantTeam(config)). Throws
+  /// Builds the controller (with config.team) and the plant (with PlantTeam(config)): config.plant_model
+  /// "srbd" (SrbdPlant) or "mujoco" (MujocoPlant, which needs config.presets). Throws
   /// std::invalid_argument naming the problem when the configuration is inconsistent.
   explicit ClosedLoop(SimulationConfig config);
   ~ClosedLoop();
@@ -26,7 +27,7 @@ class ClosedLoop {
   RunSummary Run(RunObserver* observer = nullptr);
 
   const SimulationConfig& config() const { return config_; }
-  const Plant& plant() const { return plant_; }
+  const Plant& plant() const { return *plant_; }
   Mpc& mpc() { return *mpc_; }
 
  private:
@@ -45,10 +46,11 @@ class ClosedLoop {
 
   SimulationConfig config_;
   std::unique_ptr<Mpc> mpc_;
-  Plant plant_;
+  std::unique_ptr<Plant> plant_;
   MpcPlan delayed_active_;   ///< delay mode: the plan in force
   MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
   std::vector<double> solve_ms_;
+  std::vector<double> grasp_errors_;  ///< [robot-1], full-body plant
   std::vector<GaitEvent> gait_events_;  ///< sorted by send time
   size_t next_gait_event_ = 0;
   size_t next_command_ = 0;             ///< index into config_.commands of the next one to send

@@ -20,10 +20,11 @@ enum class FailureCheck : int {
   kFootOutsideRegions,  ///< stance foot outside every allowed region (when there are regions)
   kFallen,              ///< CoM too low above the terrain, or the trunk tilted too far
   kNonFinite,           ///< NaN or Inf in a body's state
+  kGraspTorn,           ///< full-body plant: a hand's weld violated by more than grasp_tolerance
   kCount
 };
 inline constexpr int kNumFailureChecks = static_cast<int>(FailureCheck::kCount);
-/// "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite".
+/// "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn".
 const char* ToString(FailureCheck check);
 std::optional<FailureCheck> FailureCheckFromString(std::string_view name);
 
@@ -32,8 +33,9 @@ struct FailureThresholds {
   double leg_margin = 0.01;            ///< allowed excess over leg_reach [m]
   double fall_height_fraction = 0.5;   ///< fallen below this fraction of nominal_height above the terrain
   double max_tilt = 60.0 * 3.14159265358979323846 / 180.0;  ///< trunk z axis to world z [rad]
+  double grasp_tolerance = 0.02;       ///< full-body plant: weld position violation that tears a grasp [m]
   /// Which checks end the run (all by default); the others are only counted.
-  std::array<bool, kNumFailureChecks> fatal = {true, true, true, true, true, true};
+  std::array<bool, kNumFailureChecks> fatal = {true, true, true, true, true, true, true};
   /// Empty when valid, else a message naming the field.
   std::string Validate() const;
 };
@@ -66,9 +68,11 @@ struct FailureReport {
 };
 
 /// Runs every check on the team state `x` (size R+1) with feet `feet_W[i-1][f]` (world) and contact
-/// flags `contacts[i-1]` at `time`. Allocation-free; overwrites `report`.
+/// flags `contacts[i-1]` at `time`; `grasp_errors[i-1]` (the full-body plant's weld violations [m], may be
+/// null) feeds grasp_torn. Allocation-free; overwrites `report`.
 void CheckFailures(const TeamDescription& team, const Terrain& terrain, const FailureThresholds& thresholds,
                    double time, const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W,
-                   const TeamContacts& contacts, FailureReport& report);
+                   const TeamContacts& contacts, FailureReport& report,
+                   const std::vector<double>* grasp_errors = nullptr);
 
 }  // namespace caravan

@@ -1,15 +1,21 @@
 #pragma once
-/// The plant of the closed loop (DESIGN §5): the team's continuous dynamics (2a)-(3b) integrated at a
-/// fine step of its own, independent of the MPC's grid. The plant holds the latest plan's inputs
-/// (zero-order hold: the caller passes them every step), keeps stance feet where they landed, applies
-/// ground reaction forces only to stance feet, with the lever arm from the actual foot and projected
-/// onto the exact friction cone, and adds scripted disturbances. Its team description may differ from
-/// the controller's (model mismatch).
+/// The plant of the closed loop (DESIGN §5): what the controller's plans act on. `Plant` is the
+/// interface the closed loop, the failure checks and the run writer see; two plants implement it:
+///
+/// - `SrbdPlant` (here): the team's continuous dynamics (2a)-(3b) integrated at a fine step of its own,
+///   independent of the MPC's grid. It holds the latest plan's inputs (zero-order hold: the caller
+///   passes them every step), keeps stance feet where they landed, applies ground reaction forces only
+///   to stance feet, with the lever arm from the actual foot and projected onto the exact friction
+///   cone, and adds scripted disturbances. Its team description may differ from the controller's
+///   (model mismatch). Fast, but it shares the controller's own equations.
+/// - `MujocoPlant` (mujoco_plant.hpp): the articulated robots in MuJoCo, each tracking the plan with a
+///   whole-body controller.
 ///
 /// Lifecycle: the constructor validates and allocates; Reset() sets the initial state; then per step
 /// ApplyInputs() (wrenches at the current time) and Advance() (integrate to the next time). Neither
 /// allocates.
 #include <array>
+#include <string>
 #include <vector>
 
 #include "caravan/gait/gait.hpp"
@@ -40,6 +46,58 @@ struct PlantSettings {
   std::string Validate() const;
 };
 
+/// The full-body plant's model options and whole-body control gains (MujocoPlant; scenario key
+/// `full_body`). Every robot gets the same gains.
+struct FullBodySettings {
+  // The MuJoCo model (sim/mujoco_model.hpp).
+  double leg_armature = 0.01;    ///< reflected rotor inertia of each leg joint [kg m^2]
+  double arm_armature = 0.01;    ///< the same for each arm joint [kg m^2]
+  double joint_damping = 0.1;    ///< viscous damping of every joint, added to the URDF's [N m s/rad]
+  double hfield_spacing = 0.02;  ///< height-field grid spacing [m] (below the narrowest ditch)
+  double ditch_depth = 0.6;      ///< how deep ditches are cut into the height field [m]
+  double weld_timeconst = 0.005; ///< time constant of the grasp weld's constraint [s]
+  // Whole-body control.
+  double swing_kp = 700.0;       ///< swing foot task-space stiffness [N/m]
+  double swing_kd = 25.0;        ///< swing foot task-space damping [N s/m]
+  double stance_kd = 0.0;        ///< stance foot task-space damping against slip [N s/m]
+  double arm_kp = 5.0;           ///< arm joint stiffness towards the grasp posture [N m/rad]
+  double arm_kd = 1.0;           ///< arm joint damping [N m s/rad]
+  double early_contact_progress = 0.5;  ///< a swing foot that touches after this fraction lands early
+  double late_descent_speed = 0.3;      ///< a late foot keeps descending at this speed [m/s]
+  /// Empty when valid, else a message naming the field.
+  std::string Validate() const;
+};
+
+/// Joint groups whose torque saturation a full-body run counts.
+enum class JointGroup : int { kHip = 0, kThigh, kCalf, kArm, kCount };
+inline constexpr int kNumJointGroups = static_cast<int>(JointGroup::kCount);
+inline constexpr std::array<const char*, kNumJointGroups> kJointGroupNames = {"hip", "thigh", "calf", "arm"};
+
+/// What a full-body plant measures besides the single-rigid-body state (Plant::full_body()).
+struct FullBodyRobotStatus {
+  std::vector<std::string> joint_names;  ///< URDF names: 12 leg joints (LF RF LH RH; hip thigh calf), then the arm's
+  std::vector<JointGroup> joint_group;   ///< [joint]
+  std::vector<double> q;                 ///< joint angles [rad]
+  std::vector<double> qd;                ///< joint velocities [rad/s]
+  std::vector<double> tau;               ///< applied (saturated) joint torques [N m]
+  std::vector<double> tau_limit;         ///< actuator limits [N m]
+  Vec3 grasp_force_W = Vec3::Zero();     ///< the weld's force on the hand, world [N] (the measured f_h)
+  Vec3 grasp_torque_W = Vec3::Zero();    ///< its torque about the grasp point, world [N m] (the measured tau_h)
+  Vec3 grasp_point_W = Vec3::Zero();     ///< where the torque is taken: the hand's grasp point, world [m]
+  double grasp_error = 0.0;              ///< weld position violation [m]
+  ContactFlags planned_contact{};        ///< the gait's flags at the plant time
+  std::array<long, kNumJointGroups> saturated_steps{};  ///< steps at which a joint of the group hit its limit
+  double slip_distance = 0.0;            ///< horizontal travel of feet in measured contact, summed [m]
+  double max_grasp_force = 0.0;          ///< [N]
+  double max_grasp_torque = 0.0;         ///< [N m]
+  long early_touchdowns = 0;
+  long late_touchdowns = 0;
+};
+struct FullBodyStatus {
+  std::vector<FullBodyRobotStatus> robots;  ///< [robot-1]
+  long simulator_warnings = 0;              ///< MuJoCo warnings (a diverged step, a full contact buffer)
+};
+
 /// Euclidean projection of `f` onto the exact friction cone {f : |f - (f.n) n| <= mu (f.n)} with unit
 /// normal `n` (world frame). Inside: unchanged; in the polar cone: zero.
 Vec3 ProjectOntoFrictionCone(const Vec3& f, const Vec3& n, double mu);
@@ -62,17 +120,20 @@ struct PlantFoot {
   bool last_landing_fallback = false;   ///< the last touchdown used the hip projection
 };
 
+struct FullBodyStatus;
+
 class Plant {
  public:
-  /// `team` is the physical truth (it may differ from the controller's); `gaits[i-1]` is robot i's
-  /// schedule. Throws std::invalid_argument naming the problem on an invalid team, gait count,
-  /// settings or disturbance.
-  Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, PlantSettings settings = {},
-        std::vector<Disturbance> disturbances = {});
+  virtual ~Plant() = default;
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
+
+  /// "srbd" or "mujoco".
+  virtual const char* Kind() const = 0;
 
   /// Time 0, state `x` (size R+1), feet `feet_W[i-1][f]` (world; snapped onto the terrain). Counters
   /// are cleared. Throws std::invalid_argument on wrong sizes.
-  void Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W);
+  virtual void Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W) = 0;
 
   /// The landing point of foot `foot` (0..3) of robot `robot` (1..R) at its coming touchdown, at
   /// plan time `time` (MpcPlan::next_touchdown). Replaces any earlier target; cleared at touchdown.
@@ -86,10 +147,10 @@ class Plant {
   /// Computes the wrenches that act over [t, t + h) from the held plan inputs `u` (size R): planned
   /// forces on stance feet only, projected onto the friction cone at the actual foot, lever arm from
   /// the actual foot; the hand wrench as planned; the active disturbances.
-  void ApplyInputs(const TeamInput& u);
+  virtual void ApplyInputs(const TeamInput& u) = 0;
   /// Integrates (2)-(3) over one step h with the wrenches of ApplyInputs (semi-implicit Euler with the
   /// quaternion exponential), advances the time, then updates contacts, landings and swing feet.
-  void Advance();
+  virtual void Advance() = 0;
   /// ApplyInputs(u) then Advance().
   void Step(const TeamInput& u) {
     ApplyInputs(u);
@@ -131,8 +192,19 @@ class Plant {
   /// Touchdowns without a usable plan target, landed at the hip projected onto the terrain.
   long fallback_landings() const { return fallback_landings_; }
 
- private:
-  void UpdateFeet(bool at_reset);
+  /// Joints, torques, grasp and slip of a full-body plant; null for the single-rigid-body plant.
+  virtual const FullBodyStatus* full_body() const { return nullptr; }
+
+ protected:
+  /// `team` is the physical truth (it may differ from the controller's); `gaits[i-1]` is robot i's
+  /// schedule. Throws std::invalid_argument naming the problem on an invalid team, gait count,
+  /// settings or disturbance.
+  Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, PlantSettings settings,
+        std::vector<Disturbance> disturbances);
+  /// Clears the time, the counters and the applied wrenches; sets the state and the feet.
+  void ResetCommon(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W);
+  /// The scripted disturbances acting over the current step, into disturbance_force_W/torque_W.
+  void UpdateDisturbances();
   Vec3 HipOnTerrain(int robot, int foot) const;
 
   TeamDescription team_;
@@ -146,7 +218,6 @@ class Plant {
   long step_ = 0;
   bool inputs_applied_ = false;
   TeamState x_;                                       ///< [body]
-  std::vector<BodyAcceleration> acc_;                 ///< [body]
   std::vector<std::array<PlantFoot, kNumFeet>> feet_;  ///< [robot-1][foot]
   std::vector<std::array<Vec3, kNumFeet>> feet_W_;     ///< [robot-1][foot]
   TeamContacts contacts_;                             ///< [robot-1]
@@ -160,6 +231,22 @@ class Plant {
   double swing_impulse_ = 0.0;
   long landings_ = 0;
   long fallback_landings_ = 0;
+};
+
+/// The single-rigid-body plant (see the top of this file).
+class SrbdPlant final : public Plant {
+ public:
+  /// See Plant's constructor.
+  SrbdPlant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, PlantSettings settings = {},
+            std::vector<Disturbance> disturbances = {});
+  const char* Kind() const override { return "srbd"; }
+  void Reset(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W) override;
+  void ApplyInputs(const TeamInput& u) override;
+  void Advance() override;
+
+ private:
+  void UpdateFeet(bool at_reset);
+  std::vector<BodyAcceleration> acc_;  ///< [body]
 };
 
 }  // namespace caravan

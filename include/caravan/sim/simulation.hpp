@@ -46,6 +46,12 @@ struct SimulationConfig {
     }
   } solve_time;
   PlantSettings plant;              ///< plant.rate is the integration rate
+  /// "srbd": the single-rigid-body plant (SrbdPlant, fast, the controller's own model); "mujoco": the
+  /// articulated robots in MuJoCo with a whole-body controller each (MujocoPlant).
+  std::string plant_model = "srbd";
+  /// [robot-1]: the preset each robot was built from ("" for none); the full-body plant needs them.
+  std::vector<std::string> presets;
+  FullBodySettings full_body;       ///< the full-body plant's model and whole-body control
   FailureThresholds failures;
   std::vector<Disturbance> disturbances;
   double duration = 8.0;            ///< simulated time [s]
@@ -57,6 +63,18 @@ struct SimulationConfig {
   /// Empty when the pieces fit together (sizes, rates, times, body indices), else a message.
   std::string Validate() const;
 };
+
+/// True when the principal moments of `inertia` satisfy the triangle inequality (a rigid body can have it).
+bool IsPhysicalInertia(const Mat3& inertia);
+/// The inertia of a solid box of `mass` and full extents `size`, about its centre, box axes.
+Mat3 SolidBoxInertia(double mass, const Vec3& size);
+/// The full-body plant's payload is a real rigid body. When the controller's payload inertia is not one
+/// (the paper's Table I diag(1.6, 24, 1.6) is not: 1.6 + 1.6 < 24), this sets it, and an unset or
+/// unphysical mismatch inertia, to the solid box's of the payload's mass and size, so that the controller
+/// and the plant agree; returns a one-line note saying so (empty when nothing changed). Only for
+/// plant_model "mujoco": a controller told a roll inertia 27 times the box's destabilizes the payload's
+/// roll within half a second there.
+std::string UsePhysicalPayloadInertia(SimulationConfig& config);
 
 /// The controller's team with the mismatched payload mass and inertia: the plant's truth.
 TeamDescription PlantTeam(const SimulationConfig& config);
@@ -134,6 +152,9 @@ struct RunSummary {
   std::array<long, kNumSqpStatuses> status_counts{};  ///< by SqpStatus
   long used_previous_plan = 0;
   Vec3 payload_final_position = Vec3::Zero();  ///< [m]
+  std::string plant = "srbd";                  ///< Plant::Kind()
+  /// The full-body plant's counters at the end (saturation, slip, grasp wrench); unset for srbd.
+  std::optional<FullBodyStatus> full_body;
 };
 
 }  // namespace caravan
