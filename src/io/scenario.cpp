@@ -629,6 +629,8 @@ void FillFullBody(Table<FullBodySettings>& t) {
   t.Field("hfield_spacing", kPositive, AT(hfield_spacing), "m", "height-field grid spacing (ramps, height fields, ditches)");
   t.Field("ditch_depth", kNonNegative, AT(ditch_depth), "m", "how deep ditches are cut into the ground");
   t.Field("weld_timeconst", kPositive, AT(weld_timeconst), "s", "time constant of the grasp weld");
+  t.Field("noslip_iterations", Int<int>(0, 100), AT(noslip_iterations), "",
+          "MuJoCo's no-slip solver iterations; 0: off (soft contacts then creep under steady sideways load)");
   t.Field("swing_kp", kNonNegative, AT(swing_kp), "N/m", "swing foot stiffness");
   t.Field("swing_kd", kNonNegative, AT(swing_kd), "N s/m", "swing foot damping");
   t.Field("stance_kd", kNonNegative, AT(stance_kd), "N s/m", "stance foot damping against slip");

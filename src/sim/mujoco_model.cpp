@@ -484,6 +484,10 @@ FullBodyModel BuildFullBodyModel(const SimulationConfig& config) {
   option->SetAttribute("gravity", PosAttr(plant_team.gravity).c_str());
   option->SetAttribute("cone", "elliptic");
   option->SetAttribute("integrator", "Euler");
+  // Soft contacts creep under a steady tangential load (standing feet slid 2 mm/s): a high impedance
+  // ratio for the elliptic cone and a few iterations of MuJoCo's no-slip solver stop it.
+  option->SetAttribute("impratio", "10");
+  if (options.noslip_iterations > 0) option->SetAttribute("noslip_iterations", options.noslip_iterations);
   auto* size = root->InsertNewChildElement("size");
   size->SetAttribute("njmax", std::to_string(400 + 300 * R).c_str());
   size->SetAttribute("nconmax", std::to_string(80 + 60 * R).c_str());

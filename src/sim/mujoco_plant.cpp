@@ -50,7 +50,9 @@ struct MujocoPlant::Impl {
   std::vector<int> geom_robot, geom_foot;  // [geom] -> robot index (0-based) / foot, -1 if not a foot
   std::vector<ContactFlags> measured;      // [robot-1]
   std::vector<std::array<bool, kNumFeet>> prev_planned;
-  std::vector<std::array<Vec3, kNumFeet>> slip_anchor;  // contact point at the previous step (for slip)
+  std::vector<std::array<Vec3, kNumFeet>> slip_anchor;  // where the current contact phase began (NaN: none)
+  std::vector<std::array<double, kNumFeet>> slip_open;  // its horizontal distance from there so far [m]
+  std::vector<double> slip_closed;                      // summed over finished contact phases [m]
   std::vector<mjtNum> jacp, jacr, efc_scratch, qfrc_scratch;
   int warnings_at_reset = 0;
 
@@ -163,6 +165,8 @@ MujocoPlant::MujocoPlant(const SimulationConfig& config, std::vector<GaitSchedul
   s.measured.assign(Z(R), ContactFlags{});
   s.prev_planned.assign(Z(R), {});
   s.slip_anchor.assign(Z(R), ZeroVec3s());
+  s.slip_open.assign(Z(R), {});
+  s.slip_closed.assign(Z(R), 0.0);
   s.jacp.assign(Z(3 * m->nv), 0.0);
   s.jacr.assign(Z(3 * m->nv), 0.0);
   s.efc_scratch.assign(Z(std::max(m->njmax, 1)), 0.0);
@@ -188,6 +192,7 @@ void MujocoPlant::Reset(const TeamState& x, const std::vector<std::array<Vec3, k
   Measure();
   const double t = time();
   const int R = team_.num_robots();
+  std::fill(s.slip_closed.begin(), s.slip_closed.end(), 0.0);
   for (int i = 0; i < R; ++i) {
     const ContactFlags planned = gaits_[Z(i)].ContactsAt(t);
     for (int f = 0; f < kNumFeet; ++f) {
@@ -200,7 +205,8 @@ void MujocoPlant::Reset(const TeamState& x, const std::vector<std::array<Vec3, k
       ft.liftoff_time = std::isfinite(lo) ? lo : t;
       ft.touchdown_time = gaits_[Z(i)].NextTouchdown(f, t);
       s.prev_planned[Z(i)][Z(f)] = planned[Z(f)];
-      s.slip_anchor[Z(i)][Z(f)] = feet_W_[Z(i)][Z(f)];
+      s.slip_anchor[Z(i)][Z(f)] = s.measured[Z(i)][Z(f)] ? feet_W_[Z(i)][Z(f)] : Vec3::Constant(kNaN);
+      s.slip_open[Z(i)][Z(f)] = 0.0;
     }
   }
 }
@@ -268,6 +274,16 @@ void MujocoPlant::UpdateLegModes() {
     const ContactFlags planned = gait.ContactsAt(t);
     FullBodyRobotStatus& st = status_.robots[Z(i)];
     st.planned_contact = planned;
+    struct SlipTotal {
+      Impl& s;
+      FullBodyRobotStatus& st;
+      int i;
+      ~SlipTotal() {
+        double open = 0.0;
+        for (double v : s.slip_open[Z(i)]) open += v;
+        st.slip_distance = s.slip_closed[Z(i)] + open;
+      }
+    } slip_total{s, st, i};
     for (int f = 0; f < kNumFeet; ++f) {
       PlantFoot& ft = feet_[Z(i)][Z(f)];
       const bool p = planned[Z(f)];
@@ -295,12 +311,17 @@ void MujocoPlant::UpdateLegModes() {
         }
       }
       s.prev_planned[Z(i)][Z(f)] = p;
-      // Slip: horizontal travel of a foot in measured contact.
+      // Slip: per contact phase, how far (horizontally) the foot's contact point ended up from where the
+      // phase began (the sphere's rolling is included: a few mm per step). Summed when the phase ends.
+      Vec3& anchor = s.slip_anchor[Z(i)][Z(f)];
       if (s.measured[Z(i)][Z(f)] && foot.allFinite()) {
-        const Vec3& a = s.slip_anchor[Z(i)][Z(f)];
-        if (a.allFinite()) st.slip_distance += (foot.head<2>() - a.head<2>()).norm();
+        if (!anchor.allFinite()) anchor = foot;
+        s.slip_open[Z(i)][Z(f)] = (foot.head<2>() - anchor.head<2>()).norm();
+      } else if (anchor.allFinite()) {
+        s.slip_closed[Z(i)] += s.slip_open[Z(i)][Z(f)];
+        s.slip_open[Z(i)][Z(f)] = 0.0;
+        anchor = Vec3::Constant(kNaN);
       }
-      s.slip_anchor[Z(i)][Z(f)] = s.measured[Z(i)][Z(f)] ? foot : Vec3::Constant(kNaN);
     }
   }
 }

@@ -46,6 +46,7 @@ std::string FullBodySettings::Validate() const {
   for (const auto& [name, v] : non_negative) {
     if (!(v >= 0.0) || !std::isfinite(v)) return std::string("full_body.") + name + " must be non-negative and finite";
   }
+  if (noslip_iterations < 0 || noslip_iterations > 100) return "full_body.noslip_iterations must be in [0, 100]";
   if (!(early_contact_progress >= 0.0 && early_contact_progress <= 1.0)) {
     return "full_body.early_contact_progress must be in [0, 1]";
   }

@@ -56,6 +56,7 @@ struct FullBodySettings {
   double hfield_spacing = 0.02;  ///< height-field grid spacing [m] (below the narrowest ditch)
   double ditch_depth = 0.6;      ///< how deep ditches are cut into the height field [m]
   double weld_timeconst = 0.005; ///< time constant of the grasp weld's constraint [s]
+  int noslip_iterations = 3;     ///< MuJoCo's no-slip solver iterations (0: off; soft contacts then creep)
   // Whole-body control.
   double swing_kp = 700.0;       ///< swing foot task-space stiffness [N/m]
   double swing_kd = 25.0;        ///< swing foot task-space damping [N s/m]
