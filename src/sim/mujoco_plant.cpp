@@ -50,9 +50,6 @@ struct MujocoPlant::Impl {
   std::vector<int> geom_robot, geom_foot;  // [geom] -> robot index (0-based) / foot, -1 if not a foot
   std::vector<ContactFlags> measured;      // [robot-1]
   std::vector<std::array<bool, kNumFeet>> prev_planned;
-  std::vector<std::array<Vec3, kNumFeet>> slip_anchor;  // where the current contact phase began (NaN: none)
-  std::vector<std::array<double, kNumFeet>> slip_open;  // its horizontal distance from there so far [m]
-  std::vector<double> slip_closed;                      // summed over finished contact phases [m]
   std::vector<mjtNum> jacp, jacr, efc_scratch, qfrc_scratch;
   int warnings_at_reset = 0;
 
@@ -164,9 +161,6 @@ MujocoPlant::MujocoPlant(const SimulationConfig& config, std::vector<GaitSchedul
   }
   s.measured.assign(Z(R), ContactFlags{});
   s.prev_planned.assign(Z(R), {});
-  s.slip_anchor.assign(Z(R), ZeroVec3s());
-  s.slip_open.assign(Z(R), {});
-  s.slip_closed.assign(Z(R), 0.0);
   s.jacp.assign(Z(3 * m->nv), 0.0);
   s.jacr.assign(Z(3 * m->nv), 0.0);
   s.efc_scratch.assign(Z(std::max(m->njmax, 1)), 0.0);
@@ -189,10 +183,9 @@ void MujocoPlant::Reset(const TeamState& x, const std::vector<std::array<Vec3, k
     st.early_touchdowns = st.late_touchdowns = 0;
     std::fill(st.tau.begin(), st.tau.end(), 0.0);
   }
-  Measure();
+  Measure(false);
   const double t = time();
   const int R = team_.num_robots();
-  std::fill(s.slip_closed.begin(), s.slip_closed.end(), 0.0);
   for (int i = 0; i < R; ++i) {
     const ContactFlags planned = gaits_[Z(i)].ContactsAt(t);
     for (int f = 0; f < kNumFeet; ++f) {
@@ -205,13 +198,11 @@ void MujocoPlant::Reset(const TeamState& x, const std::vector<std::array<Vec3, k
       ft.liftoff_time = std::isfinite(lo) ? lo : t;
       ft.touchdown_time = gaits_[Z(i)].NextTouchdown(f, t);
       s.prev_planned[Z(i)][Z(f)] = planned[Z(f)];
-      s.slip_anchor[Z(i)][Z(f)] = s.measured[Z(i)][Z(f)] ? feet_W_[Z(i)][Z(f)] : Vec3::Constant(kNaN);
-      s.slip_open[Z(i)][Z(f)] = 0.0;
     }
   }
 }
 
-void MujocoPlant::Measure() {
+void MujocoPlant::Measure(bool count_slip) {
   Impl& s = *impl_;
   const mjData* d = s.d;
   const int R = team_.num_robots();
@@ -220,7 +211,20 @@ void MujocoPlant::Measure() {
     const mjContact& con = d->contact[c];
     const int other = con.geom1 == s.ground_geom ? con.geom2 : (con.geom2 == s.ground_geom ? con.geom1 : -1);
     if (other < 0 || s.geom_foot[Z(other)] < 0) continue;
-    s.measured[Z(s.geom_robot[Z(other)])][Z(s.geom_foot[Z(other)])] = true;
+    bool& flag = s.measured[Z(s.geom_robot[Z(other)])][Z(s.geom_foot[Z(other)])];
+    if (!flag && count_slip) {
+      // Slip: the tangential speed of the foot's material point at the contact (rolling is not slip).
+      mj_jac(s.m, d, s.jacp.data(), nullptr, con.pos, s.m->geom_bodyid[other]);
+      const int nv = s.m->nv;
+      Vec3 v = Vec3::Zero();
+      for (int r = 0; r < 3; ++r) {
+        for (int k = 0; k < nv; ++k) v[r] += s.jacp[Z(r * nv + k)] * d->qvel[k];
+      }
+      const Vec3 n(con.frame[0], con.frame[1], con.frame[2]);
+      const double slip = (v - v.dot(n) * n).norm();
+      if (std::isfinite(slip)) status_.robots[Z(s.geom_robot[Z(other)])].slip_distance += slip * h_;
+    }
+    flag = true;
   }
   const bool diverged = s.Warnings() > s.warnings_at_reset && d->warning[mjWARN_BADQACC].number > 0;
   // The payload's free body (its inertial frame is its body frame).
@@ -274,16 +278,7 @@ void MujocoPlant::UpdateLegModes() {
     const ContactFlags planned = gait.ContactsAt(t);
     FullBodyRobotStatus& st = status_.robots[Z(i)];
     st.planned_contact = planned;
-    struct SlipTotal {
-      Impl& s;
-      FullBodyRobotStatus& st;
-      int i;
-      ~SlipTotal() {
-        double open = 0.0;
-        for (double v : s.slip_open[Z(i)]) open += v;
-        st.slip_distance = s.slip_closed[Z(i)] + open;
-      }
-    } slip_total{s, st, i};
+
     for (int f = 0; f < kNumFeet; ++f) {
       PlantFoot& ft = feet_[Z(i)][Z(f)];
       const bool p = planned[Z(f)];
@@ -311,17 +306,7 @@ void MujocoPlant::UpdateLegModes() {
         }
       }
       s.prev_planned[Z(i)][Z(f)] = p;
-      // Slip: per contact phase, how far (horizontally) the foot's contact point ended up from where the
-      // phase began (the sphere's rolling is included: a few mm per step). Summed when the phase ends.
-      Vec3& anchor = s.slip_anchor[Z(i)][Z(f)];
-      if (s.measured[Z(i)][Z(f)] && foot.allFinite()) {
-        if (!anchor.allFinite()) anchor = foot;
-        s.slip_open[Z(i)][Z(f)] = (foot.head<2>() - anchor.head<2>()).norm();
-      } else if (anchor.allFinite()) {
-        s.slip_closed[Z(i)] += s.slip_open[Z(i)][Z(f)];
-        s.slip_open[Z(i)][Z(f)] = 0.0;
-        anchor = Vec3::Constant(kNaN);
-      }
+
     }
   }
 }
@@ -477,7 +462,7 @@ void MujocoPlant::Advance() {
   ++step_;
   inputs_applied_ = false;
   status_.simulator_warnings = s.Warnings() - s.warnings_at_reset;
-  Measure();
+  Measure(true);
   for (int i = 0; i < R; ++i) {
     for (int f = 0; f < kNumFeet; ++f) applied_[Z(i)].r_W[Z(f)] = feet_W_[Z(i)][Z(f)] - x_[Z(i + 1)].p;
   }

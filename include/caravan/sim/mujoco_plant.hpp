@@ -52,7 +52,7 @@ class MujocoPlant final : public Plant {
 
  private:
   struct Impl;
-  void Measure();
+  void Measure(bool count_slip);
   void UpdateLegModes();
 
   FullBodyModel model_;

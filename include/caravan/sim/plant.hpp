@@ -88,7 +88,7 @@ struct FullBodyRobotStatus {
   double grasp_error = 0.0;              ///< weld position violation [m]
   ContactFlags planned_contact{};        ///< the gait's flags at the plant time
   std::array<long, kNumJointGroups> saturated_steps{};  ///< steps at which a joint of the group hit its limit
-  double slip_distance = 0.0;            ///< horizontal travel of feet in measured contact, summed [m]
+  double slip_distance = 0.0;            ///< integral of the tangential speed of the feet's contact points [m]
   double max_grasp_force = 0.0;          ///< [N]
   double max_grasp_torque = 0.0;         ///< [N m]
   long early_touchdowns = 0;
