@@ -16,8 +16,11 @@
 #include <system_error>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
+#include "caravan/model/presets.hpp"
+#include "caravan/model/urdf.hpp"
 #include "replay_internal.hpp"
 
 #if defined(CARAVAN_REPLAY_TEMPLATE_EMBEDDED)
@@ -62,10 +65,13 @@ bool EndsWith(std::string_view s, std::string_view suffix) {
   return s.size() >= suffix.size() && s.substr(s.size() - suffix.size()) == suffix;
 }
 
-// The page draws poses, contacts, foot positions and forces; body velocities and torques stay in
-// the CSV (they would double the page for nothing it shows).
+// The page draws poses, contacts, foot positions, forces and (full-body plant) joint angles
+// robot<i>.<joint>.q; body velocities, torques (the hand's and the joints' robot<i>.<joint>.tau),
+// grasp errors and planned contacts stay in the CSV (they would double the page for nothing it
+// shows).
 bool KeepTrajectoryColumn(std::string_view name) {
-  for (const std::string_view drop : {".v.x", ".v.y", ".v.z", ".w.x", ".w.y", ".w.z", ".tau.x", ".tau.y", ".tau.z"}) {
+  for (const std::string_view drop : {".v.x", ".v.y", ".v.z", ".w.x", ".w.y", ".w.z", ".tau.x", ".tau.y", ".tau.z", ".tau",
+                                      ".grasp.error", ".planned_contact"}) {
     if (EndsWith(name, drop)) return false;
   }
   return true;
@@ -77,6 +83,7 @@ int Decimals(std::string_view name) {
   if (name == "t") return 4;
   if (EndsWith(name, ".contact") || name == "iterations" || name == "used_previous_plan") return 0;
   if (name.find(".q.") != std::string_view::npos) return 5;
+  if (EndsWith(name, ".q")) return 4;  // joint angles [rad]: 0.04 mm at the end of a 0.4 m leg
   if (name.find(".f.") != std::string_view::npos) return 2;
   if (name.find(".p.") != std::string_view::npos || name.find("foothold") != std::string_view::npos) return 4;
   if (name.find("yaw") != std::string_view::npos) return 4;
@@ -202,6 +209,81 @@ std::vector<double> Gather(const std::vector<double>& column, const std::vector<
   return out;
 }
 
+json Vector(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+json Quaternion(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);
+  return json::array({q.w(), q.x(), q.y(), q.z()});
+}
+
+// The arm of a preset as the page draws it from recorded joint angles (viewer/src/kinematics.js,
+// chainFK): its root frame in the robot's body frame (origin at the lumped CoM, trunk axes, as
+// the full-body plant estimates the robot's pose), every movable joint from the root down to the
+// hand link with its origin in the previous joint's frame (fixed joints folded in), axis and
+// type, and the grasp point in the last joint's frame. Null when the preset or its arm's URDF
+// cannot be read (the page then draws the arm by IK).
+json ArmChainUnchecked(const std::string& preset) {
+  std::string error;
+  const auto details = LoadRobotPresetDetails(preset, &error);
+  if (!details) return nullptr;
+  const auto arm = ReadUrdf(details->arm_urdf, &error);
+  if (!arm) return nullptr;
+  // The joints from the hand link up to the root.
+  std::vector<const UrdfJoint*> path;
+  for (std::string link = details->hand_link; path.size() <= arm->joints.size();) {
+    const auto it = std::find_if(arm->joints.begin(), arm->joints.end(), [&](const UrdfJoint& j) { return j.child == link; });
+    if (it == arm->joints.end()) break;
+    path.push_back(&*it);
+    link = it->parent;
+  }
+  if (path.size() > arm->joints.size()) return nullptr;  // a cycle: not a tree
+  std::reverse(path.begin(), path.end());
+  json joints = json::array();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();  // since the last movable joint
+  for (const UrdfJoint* j : path) {
+    X = X * j->X_PJ;
+    if (j->type == JointType::kFixed) continue;
+    joints.push_back({{"name", j->name},
+                      {"type", j->type == JointType::kPrismatic ? "prismatic" : "revolute"},
+                      {"p", Vector(X.translation())},
+                      {"q", Quaternion(X.linear())},
+                      {"axis", Vector(j->axis)}});
+    X = Eigen::Isometry3d::Identity();
+  }
+  if (joints.empty()) return nullptr;
+  return {{"root", {{"p", Vector(details->arm_mount.translation() - details->com_T)},
+                    {"q", Quaternion(details->arm_mount.linear())}}},
+          {"joints", std::move(joints)},
+          {"hand", Vector(X * details->hand_point)}};
+}
+
+json ArmChain(const std::string& preset) {
+  try {
+    return ArmChainUnchecked(preset);
+  } catch (const std::exception&) {
+    return nullptr;  // an unreadable preset costs the replay its drawn arm, not the page
+  }
+}
+
+// Per robot, its arm chain when the run recorded joint angles for it (robot<i>.<joint>.q, the
+// full-body plant) and config.json names its preset; else null.
+json ArmChains(const json& config, const CsvTable& trajectory, int robots) {
+  json out = json::array();
+  for (int i = 1; i <= robots; ++i) {
+    const std::string prefix = "robot" + std::to_string(i) + ".";
+    const bool has_joints = std::any_of(trajectory.names.begin(), trajectory.names.end(), [&](const std::string& n) {
+      return n.rfind(prefix, 0) == 0 && EndsWith(n, ".q");
+    });
+    const json* robot = config.contains("robots") && config["robots"].is_array() &&
+                                config["robots"].size() >= static_cast<std::size_t>(i)
+                            ? &config["robots"][static_cast<std::size_t>(i - 1)]
+                            : nullptr;
+    const bool has_preset = robot != nullptr && robot->is_object() && robot->contains("preset") &&
+                            (*robot)["preset"].is_string();
+    out.push_back(has_joints && has_preset ? ArmChain((*robot)["preset"].get<std::string>()) : json(nullptr));
+  }
+  return out;
+}
+
 int CountRobots(const json& config, const CsvTable& trajectory) {
   int n = 0;
   while (trajectory.Find("robot" + std::to_string(n + 1) + ".p.x") >= 0) ++n;
@@ -306,6 +388,8 @@ std::string WriteReplayUnchecked(const std::string& run_dir) {
   data += TableJson(trajectory, &rows);
   data += ",\"mpc\":";
   data += TableJson(mpc, nullptr);
+  data += ",\"arm_chains\":";
+  data += ArmChains(config, trajectory, CountRobots(config, trajectory)).dump(-1, ' ', false, json::error_handler_t::replace);
   data += ",\"source\":{\"trajectory_rows\":" + std::to_string(trajectory.rows) +
           ",\"embedded_rows\":" + std::to_string(rows.size()) + "}}";
   // Inside <script>, "</script>" or "<!--" in a string would end the element: '<' occurs only in

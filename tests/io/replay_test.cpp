@@ -16,7 +16,10 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+
+#include "caravan/model/presets.hpp"
 
 namespace caravan {
 namespace {
@@ -71,9 +74,24 @@ json SmallConfig(const std::string& name) {
   return config;
 }
 
+// The full-body plant's joints per robot, in its column order: the Unitree legs, then the Z1 arm.
+std::vector<std::string> JointNames() {
+  std::vector<std::string> names;
+  for (const char* leg : {"FL", "FR", "RL", "RR"}) {
+    for (const char* part : {"hip", "thigh", "calf"}) names.push_back(std::string(leg) + "_" + part + "_joint");
+  }
+  for (int j = 1; j <= 6; ++j) names.push_back("joint" + std::to_string(j));
+  return names;
+}
+
+// The angle that the full-body run below records for joint j of robot i at time t [rad].
+double JointAngle(int i, std::size_t j, double t) { return 0.5 * std::sin(2.0 * t + static_cast<double>(j) + 0.3 * i); }
+
 // A 2-robot run at 1 kHz: robot1's LF foot lifts off at row 1003 and lands at row 1207 (neither a
-// multiple of the downsampling stride); robot1 is pushed over [1.2 s, 1.6 s).
-void WriteSmallRun(const fs::path& dir, const std::string& name = "small push", int rows = 2001) {
+// multiple of the downsampling stride); robot1 is pushed over [1.2 s, 1.6 s). With `full_body`,
+// the full-body plant's columns follow at the end: per robot and joint q and tau, then the grasp
+// error and the planned contacts.
+void WriteSmallRun(const fs::path& dir, const std::string& name = "small push", int rows = 2001, bool full_body = false) {
   WriteText(dir / "config.json", SmallConfig(name).dump(2));
   std::ostringstream csv;
   csv << "t";
@@ -96,6 +114,15 @@ void WriteSmallRun(const fs::path& dir, const std::string& name = "small push", 
     }
   }
   for (const char* c : {"f.x", "f.y", "f.z", "tau.x", "tau.y", "tau.z"}) csv << ",robot1.disturbance." << c;
+  const std::vector<std::string> joints = JointNames();
+  if (full_body) {
+    for (int i = 1; i <= 2; ++i) {
+      const std::string r = "robot" + std::to_string(i);
+      for (const std::string& j : joints) csv << ',' << r << '.' << j << ".q," << r << '.' << j << ".tau";
+      csv << ',' << r << ".grasp.error";
+      for (const char* f : kFeet) csv << ',' << r << '.' << f << ".planned_contact";
+    }
+  }
   csv << '\n';
   for (int k = 0; k < rows; ++k) {
     const double t = k * 1e-3;
@@ -114,7 +141,15 @@ void WriteSmallRun(const fs::path& dir, const std::string& name = "small push", 
       csv << ",0," << (i == 1 ? -20.0 * std::sin(t) : 0.0) << ",-78.5,0,0,0";
     }
     const bool pushed = t >= 1.2 && t < 1.6;
-    csv << ",0," << (pushed ? 164 : 0) << ",0,0,0,0\n";
+    csv << ",0," << (pushed ? 164 : 0) << ",0,0,0,0";
+    if (full_body) {
+      for (int i = 1; i <= 2; ++i) {
+        for (std::size_t j = 0; j < joints.size(); ++j) csv << ',' << JointAngle(i, j, t) << ',' << 10.0 + j;
+        csv << ",0.001";
+        for (int f = 0; f < 4; ++f) csv << ',' << ((k / 250 + f) % 2);  // switches that are no contact
+      }
+    }
+    csv << '\n';
   }
   WriteText(dir / "trajectory.csv", csv.str());
   std::ostringstream mpc;
@@ -187,6 +222,112 @@ TEST(Replay, WritesPageAndFigureWithTheRunEmbedded) {
   EXPECT_EQ(data["mpc"]["data"][static_cast<std::size_t>(status)][3], "max_iterations");
   EXPECT_TRUE(std::isnan(Column(data["mpc"], "robot1.LF.foothold.x")[0]));
   EXPECT_DOUBLE_EQ(Column(data["mpc"], "robot1.LF.foothold.x")[30], -1.0);
+}
+
+std::vector<std::string> Columns(const json& table) {
+  std::vector<std::string> out;
+  for (const auto& c : table["columns"]) out.push_back(c.get<std::string>());
+  return out;
+}
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+Eigen::Vector3d Vec(const json& v) { return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()}; }
+Eigen::Quaterniond Quat(const json& q) {
+  return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
+}
+
+// The page's chainFK (viewer/src/kinematics.js) on a shipped arm chain: the origins of the base and
+// every joint, then the grasp point, in the robot's body frame.
+std::vector<Eigen::Vector3d> ChainPoints(const json& chain, const std::vector<double>& angles) {
+  Eigen::Vector3d p = Vec(chain["root"]["p"]);
+  Eigen::Quaterniond q = Quat(chain["root"]["q"]);
+  std::vector<Eigen::Vector3d> points = {p};
+  for (std::size_t k = 0; k < chain["joints"].size(); ++k) {
+    const json& j = chain["joints"][k];
+    p += q * Vec(j["p"]);
+    q = q * Quat(j["q"]);
+    points.push_back(p);
+    q = q * Eigen::Quaterniond(Eigen::AngleAxisd(angles[k], Vec(j["axis"]).normalized()));
+  }
+  points.push_back(p + q * Vec(chain["hand"]));
+  return points;
+}
+
+// A run of the full-body plant ships its joint angles (not its joint torques, grasp errors or
+// planned contacts) and, per robot, the arm's chain from the preset's URDF; the same run without
+// the joint columns ships neither, and both embed the same rows.
+TEST(Replay, FullBodyRunShipsJointAnglesAndArmChainsAndOtherRunsDoNot) {
+  const fs::path srbd_dir = FreshDir("srbd_joints");
+  WriteSmallRun(srbd_dir);
+  ASSERT_EQ(WriteReplay(srbd_dir.string()), "");
+  const json srbd = EmbeddedData(ReadText(srbd_dir / "replay.html"));
+  const fs::path dir = FreshDir("full_body_joints");
+  WriteSmallRun(dir, "full body", 2001, true);
+  ASSERT_EQ(WriteReplay(dir.string()), "");
+  const json data = EmbeddedData(ReadText(dir / "replay.html"));
+
+  const std::vector<std::string> without = Columns(srbd["trajectory"]);
+  const std::vector<std::string> with = Columns(data["trajectory"]);
+  for (const auto& c : without) {
+    EXPECT_FALSE(EndsWith(c, ".q")) << c;
+    EXPECT_EQ(c.find("joint"), std::string::npos) << c;
+  }
+  ASSERT_TRUE(srbd["arm_chains"].is_array());
+  EXPECT_EQ(srbd["arm_chains"].size(), 2u);
+  for (const auto& chain : srbd["arm_chains"]) EXPECT_TRUE(chain.is_null());
+
+  // Exactly the 2 x 18 angle columns are added; none of the torques, grasp errors, planned contacts.
+  EXPECT_EQ(with.size(), without.size() + 2 * JointNames().size());
+  for (const auto& c : with) {
+    EXPECT_FALSE(EndsWith(c, ".tau")) << c;
+    EXPECT_EQ(c.find("grasp"), std::string::npos) << c;
+    EXPECT_EQ(c.find("planned_contact"), std::string::npos) << c;
+  }
+  const std::vector<double> t = Column(data["trajectory"], "t");
+  EXPECT_EQ(t, Column(srbd["trajectory"], "t")) << "the joint columns changed the embedded rows";
+  for (int i = 1; i <= 2; ++i) {
+    const auto joints = JointNames();
+    for (std::size_t j = 0; j < joints.size(); ++j) {
+      const std::string name = "robot" + std::to_string(i) + "." + joints[j] + ".q";
+      const std::vector<double> q = Column(data["trajectory"], name);
+      ASSERT_EQ(q.size(), t.size()) << name << " is not embedded";
+      // 4 decimals (0.1 mrad) of the CSV's six significant digits.
+      for (std::size_t k = 0; k < t.size(); ++k) ASSERT_NEAR(q[k], JointAngle(i, j, t[k]), 6e-5) << name << " at " << t[k];
+    }
+  }
+
+  // The arm chains: Z1's six joints in order; at the preset's nominal angles the chain puts the
+  // shoulder joint and the hand where the preset has them (body frame, relative to the lumped CoM).
+  ASSERT_TRUE(data["arm_chains"].is_array());
+  ASSERT_EQ(data["arm_chains"].size(), 2u);
+  std::string error;
+  const auto details = LoadRobotPresetDetails("laikago", &error);
+  ASSERT_TRUE(details) << error;
+  for (const json& chain : data["arm_chains"]) {
+    ASSERT_TRUE(chain.is_object()) << chain.dump();
+    ASSERT_EQ(chain["joints"].size(), 6u);
+    std::vector<double> nominal;
+    for (std::size_t k = 0; k < 6; ++k) {
+      const std::string name = "joint" + std::to_string(k + 1);
+      EXPECT_EQ(chain["joints"][k]["name"], name);
+      EXPECT_EQ(chain["joints"][k]["type"], "revolute");
+      nominal.push_back(details->arm_joints.count(name) ? details->arm_joints.at(name) : 0.0);
+    }
+    const auto points = ChainPoints(chain, nominal);
+    ASSERT_EQ(points.size(), 8u);  // base, six joints, hand
+    EXPECT_LT((points[2] - details->robot.shoulder_B).norm(), 1e-9) << points[2].transpose();
+    EXPECT_LT((points.back() - details->robot.hand_offset_B).norm(), 1e-9) << points.back().transpose();
+    // Turning joint1 (about the vertical) swings the hand about the shoulder, at the same height.
+    std::vector<double> turned = nominal;
+    turned[0] += 0.5;
+    const auto swung = ChainPoints(chain, turned);
+    EXPECT_LT((swung[2] - points[2]).norm(), 1e-9);
+    EXPECT_GT((swung.back() - points.back()).norm(), 0.05);
+    EXPECT_NEAR(swung.back().z(), points.back().z(), 1e-9);
+  }
 }
 
 TEST(Replay, DownsamplesToAboutSixtyHertzAndKeepsEventRows) {

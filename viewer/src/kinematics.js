@@ -1,6 +1,8 @@
 // Kinematic tracking for pictures (paper §IV-B, DESIGN §5): swing feet as cubic splines between
-// liftoff and touchdown, legs and the arm by two-link inverse kinematics. Pure functions on
-// plain [x, y, z] arrays, so that node can test them without a browser.
+// liftoff and touchdown, legs and the arm by two-link inverse kinematics, and, for runs of the
+// full-body plant, the recorded joint angles through forward kinematics (Unitree legs, the arm's
+// URDF chain). Pure functions on plain [x, y, z] arrays, so that node can test them without a
+// browser.
 
 export const add = (a, b) => [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
 export const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
@@ -16,6 +18,23 @@ export function rotate(q, v) {
   const ty = 2 * (z * v[0] - x * v[2]);
   const tz = 2 * (x * v[1] - y * v[0]);
   return [v[0] + w * tx + (y * tz - z * ty), v[1] + w * ty + (z * tx - x * tz), v[2] + w * tz + (x * ty - y * tx)];
+}
+
+/// Hamilton product a b of quaternions [w, x, y, z] (b applied first, then a).
+export function qmul(a, b) {
+  return [
+    a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+    a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+    a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+    a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+  ];
+}
+
+/// The rotation by `angle` [rad] about `axis` (normalized here) as a quaternion [w, x, y, z].
+export function axisAngle(axis, angle) {
+  const n = norm(axis) || 1;
+  const s = Math.sin(angle / 2) / n;
+  return [Math.cos(angle / 2), axis[0] * s, axis[1] * s, axis[2] * s];
 }
 
 /// Normalized linear interpolation of two unit quaternions [w, x, y, z], taking the short way.
@@ -63,6 +82,62 @@ export function twoLinkJoint(root, tip, l1, l2, bend) {
     nn = norm(n);
   }
   return add(add(root, scale(u, a)), scale(n, h / nn));
+}
+
+/// Forward kinematics of a Unitree leg (A1, Aliengo, Laikago): the hip joint turns about the
+/// trunk's x axis (abduction, `hip`), the thigh joint sits `lateral` from it along the hip frame's
+/// y (+hip_offset on the left legs, -hip_offset on the right ones), the thigh and calf joints turn
+/// about y (`thigh`, `calf`; a positive thigh angle swings the leg backwards under the body, so
+/// the knee points back), the calf joint is `l1` below the thigh joint and the foot `l2` below the
+/// calf joint. Points relative to the hip joint, trunk axes: {thigh: the thigh joint, knee, foot}.
+/// At hip 0, thigh a, calf -2a with l1 = l2 the foot is under the thigh joint at -(l1 + l2) cos a.
+export function unitreeLegFK([hip, thigh, calf], lateral, l1, l2) {
+  const ch = Math.cos(hip), sh = Math.sin(hip);
+  const rx = (v) => [v[0], ch * v[1] - sh * v[2], sh * v[1] + ch * v[2]];   // Rx(hip) v
+  const t = [0, lateral, 0];
+  const k = [-l1 * Math.sin(thigh), lateral, -l1 * Math.cos(thigh)];    // Ry(thigh) (0, 0, -l1), hip frame
+  const f = [k[0] - l2 * Math.sin(thigh + calf), lateral, k[2] - l2 * Math.cos(thigh + calf)];
+  return { thigh: rx(t), knee: rx(k), foot: rx(f) };
+}
+
+/// Inverse of unitreeLegFK: the angles [hip, thigh, calf] that put the foot at `p` (relative to the
+/// hip joint, trunk axes), foot below the thigh joint in the hip frame and knee back (calf <= 0).
+/// `reachable` is false when no angles reach p; the angles then point the leg at p, stretched or
+/// folded as far as it goes.
+export function unitreeLegIK(p, lateral, l1, l2) {
+  const ryz = Math.hypot(p[1], p[2]);
+  const reachable0 = ryz >= Math.abs(lateral) - 1e-12;
+  // In the hip frame the foot is at (x, lateral, z) with z = -sqrt(|p_yz|^2 - lateral^2).
+  const z = -Math.sqrt(Math.max(0, ryz * ryz - lateral * lateral));
+  const hip = Math.atan2(p[2], p[1]) - Math.atan2(z, lateral);
+  // The sagittal two-link chain from the thigh joint to (x, z): X = -x, Z = -z, angles from -z.
+  const X = -p[0], Z = -z;
+  const L2 = X * X + Z * Z;
+  const c = (L2 - l1 * l1 - l2 * l2) / (2 * l1 * l2);
+  const calf = -Math.acos(Math.min(1, Math.max(-1, c)));
+  const thigh = Math.atan2(X, Z) - Math.atan2(l2 * Math.sin(calf), l1 + l2 * Math.cos(calf));
+  const wrap = (a) => Math.atan2(Math.sin(a), Math.cos(a));
+  return { angles: [wrap(hip), wrap(thigh), calf], reachable: reachable0 && Math.abs(c) <= 1 + 1e-9 };
+}
+
+/// Forward kinematics of a serial chain (an arm as WriteReplay ships it from the URDF): `root`
+/// {p, q} is the chain's base frame in the parent frame, each joint {p, q, axis, type} its origin
+/// in the previous joint's frame (fixed joints folded in) and its axis there; `angles` one value per
+/// joint (revolute [rad], prismatic [m]). Returns the origin of the base and of every joint, then
+/// the tip `tip` (a point in the last joint's frame), all in the parent frame.
+export function chainFK(root, joints, angles, tip) {
+  let p = root.p, q = root.q;
+  const points = [p];
+  joints.forEach((j, k) => {
+    p = add(p, rotate(q, j.p));
+    q = qmul(q, j.q);
+    points.push(p);
+    const a = angles[k];
+    if (j.type === 'prismatic') p = add(p, rotate(q, scale(j.axis, a)));
+    else q = qmul(q, axisAngle(j.axis, a));
+  });
+  points.push(add(p, rotate(q, tip)));
+  return points;
 }
 
 /// Liftoff/touchdown intervals of one foot from its contact flags: [{t0, t1, i0, i1}] where i0 is

@@ -1,8 +1,15 @@
 // The run folder as the page sees it: config, summary, the downsampled trajectory and the MPC log
 // (column-major, injected as JSON by caravan::WriteReplay), with lookups by time.
-import { add, gaitAt, lastAtOrBefore, makeHeightFunction, nlerp, rotate, swingFoot, swingIntervals } from './kinematics.js';
+import {
+  add, chainFK, gaitAt, lastAtOrBefore, makeHeightFunction, nlerp, rotate, sub, swingFoot, swingIntervals, twoLinkJoint,
+  unitreeLegFK, unitreeLegIK,
+} from './kinematics.js';
 
 export const FEET = ['LF', 'RF', 'LH', 'RH'];
+/// The same legs in Unitree's names, whose joints the full-body plant records.
+export const UNITREE_LEGS = ['FL', 'FR', 'RL', 'RR'];
+/// Trajectory columns of a leg's joint angles [hip, thigh, calf] (full-body plant runs only).
+export const legJointColumns = (robot, f) => ['hip', 'thigh', 'calf'].map((part) => `${robot}.${UNITREE_LEGS[f]}_${part}_joint.q`);
 
 function asVec3(v, fallback) {
   return Array.isArray(v) && v.length >= 3 ? [Number(v[0]), Number(v[1]), Number(v[2])] : fallback.slice();
@@ -10,6 +17,17 @@ function asVec3(v, fallback) {
 function num(v, fallback) {
   const x = Number(v);
   return Number.isFinite(x) ? x : fallback;
+}
+const finiteVec = (v, n) => Array.isArray(v) && v.length === n && v.every((c) => typeof c === 'number' && Number.isFinite(c));
+
+// An arm chain as WriteReplay ships it (from the preset's URDF), checked; null when unusable.
+function armChain(raw) {
+  if (!raw || typeof raw !== 'object' || !Array.isArray(raw.joints) || raw.joints.length === 0) return null;
+  if (!finiteVec(raw.root?.p, 3) || !finiteVec(raw.root?.q, 4) || !finiteVec(raw.hand, 3)) return null;
+  const joints = raw.joints.map((j) => (typeof j?.name === 'string' && finiteVec(j.p, 3) && finiteVec(j.q, 4) && finiteVec(j.axis, 3)
+    ? { name: j.name, p: j.p, q: j.q, axis: j.axis, type: j.type === 'prismatic' ? 'prismatic' : 'revolute' } : null));
+  if (joints.includes(null)) return null;
+  return { root: { p: raw.root.p, q: raw.root.q }, joints, hand: raw.hand };
 }
 
 class Table {
@@ -89,6 +107,20 @@ export class Run {
       time: num(f.time, this.t1), check: String(f.check ?? 'failure'), body: String(f.body ?? ''), message: String(f.message ?? ''),
     } : null;
     this.#findSwings();
+    this.#findJoints(Array.isArray(data.arm_chains) ? data.arm_chains : []);
+  }
+
+  // How each robot is drawn: from the recorded joint angles where the run has them (the full-body
+  // plant writes robot<i>.<joint>.q), else by inverse kinematics. Legs need all 12 leg joints; the
+  // arm needs its chain (shipped by WriteReplay from the preset's URDF) and every joint of it.
+  #findJoints(chains) {
+    this.robots.forEach((rb, i) => {
+      const legs = FEET.map((_, f) => legJointColumns(rb.name, f));
+      rb.legJoints = legs.every((cols) => cols.every((c) => this.traj.has(c))) ? legs : null;
+      const chain = armChain(chains[i]);
+      rb.arm = chain && chain.joints.every((j) => this.traj.has(`${rb.name}.${j.name}.q`)) ? chain : null;
+      rb.drawn = { legs: rb.legJoints ? 'joints' : 'ik', arm: rb.arm ? 'joints' : 'ik' };
+    });
   }
 
   #robot(r, i) {
@@ -219,6 +251,64 @@ export class Run {
     if (!Number.isFinite(z0)) { z0 = 0; z1 = 1; }
     const half = Math.max(this.payload.size[0], this.payload.size[1]) / 2;
     return { x0: x0 - half, x1: x1 + half, y0: y0 - half, y1: y1 + half, z0, z1 };
+  }
+
+  /// Recorded joint angles [hip, thigh, calf] of robot r's leg f at time t, interpolated; null when
+  /// the run has none (the single-rigid-body plant).
+  legAngles(r, f, t) {
+    const cols = this.robots[r].legJoints?.[f];
+    return cols ? cols.map((c) => this.traj.at(c, t)) : null;
+  }
+
+  /// Robot r's leg f from its recorded joint angles at time t, world frame: {hip, thigh, knee, foot}
+  /// (the hip, thigh and calf joints and the foot centre); null when the run has no joint angles.
+  legFromJoints(r, f, t) {
+    const angles = this.legAngles(r, f, t);
+    if (!angles) return null;
+    const rb = this.robots[r];
+    const p = this.position(rb.name, t), q = this.orientation(rb.name, t);
+    const hip = add(p, rotate(q, rb.hips[f]));
+    const lateral = f % 2 === 0 ? rb.hipOffset : -rb.hipOffset;   // left legs LF, LH at +y
+    const leg = unitreeLegFK(angles, lateral, rb.thigh, rb.calf);
+    return { hip, thigh: add(hip, rotate(q, leg.thigh)), knee: add(hip, rotate(q, leg.knee)), foot: add(hip, rotate(q, leg.foot)) };
+  }
+
+  /// Robot r's leg f by inverse kinematics to the foot point `pf` (world; the recorded foot, or
+  /// when not finite a foot under the thigh joint at 0.9 of the leg's length): the Unitree leg's
+  /// angles when pf is within reach, else a straight leg stretched to pf, knee back. Same shape as
+  /// legFromJoints.
+  legFromIK(r, f, t, pf) {
+    const rb = this.robots[r];
+    const p = this.position(rb.name, t), q = this.orientation(rb.name, t);
+    const hip = add(p, rotate(q, rb.hips[f]));
+    const lateral = f % 2 === 0 ? rb.hipOffset : -rb.hipOffset;
+    const foot = pf.every(Number.isFinite) ? pf : add(hip, rotate(q, [0, lateral, -(rb.thigh + rb.calf) * 0.9]));
+    const local = rotate([q[0], -q[1], -q[2], -q[3]], sub(foot, hip));   // hip to foot, body frame
+    const ik = unitreeLegIK(local, lateral, rb.thigh, rb.calf);
+    if (ik.reachable) {
+      const leg = unitreeLegFK(ik.angles, lateral, rb.thigh, rb.calf);
+      return { hip, thigh: add(hip, rotate(q, leg.thigh)), knee: add(hip, rotate(q, leg.knee)), foot };
+    }
+    const thigh = add(hip, rotate(q, [0, lateral, 0]));
+    return { hip, thigh, knee: twoLinkJoint(thigh, foot, rb.thigh, rb.calf, rotate(q, [-1, 0, 0])), foot };
+  }
+
+  /// Robot r's leg f at time t as drawn: from the joint angles when the run has them, else by IK to
+  /// the foot; `ground` is the recorded (or swing-spline) foot point, where ground forces act.
+  leg(r, f, t) {
+    const { p: ground, stance } = this.foot(r, f, t);
+    const joints = this.legFromJoints(r, f, t);
+    return { ...(joints ?? this.legFromIK(r, f, t, ground)), ground, stance, fromJoints: joints !== null };
+  }
+
+  /// Robot r's arm from its recorded joint angles at time t, world frame: the chain's base, every
+  /// joint and the hand's grasp point (last); null when the run has no arm angles or no chain.
+  armFromJoints(r, t) {
+    const rb = this.robots[r];
+    if (!rb.arm) return null;
+    const angles = rb.arm.joints.map((j) => this.traj.at(`${rb.name}.${j.name}.q`, t));
+    const p = this.position(rb.name, t), q = this.orientation(rb.name, t);
+    return chainFK(rb.arm.root, rb.arm.joints, angles, rb.arm.hand).map((v) => add(p, rotate(q, v)));
   }
 
   /// Hand position of robot r (on the payload's handle), world frame.

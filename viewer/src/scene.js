@@ -1,5 +1,6 @@
 // The 3D scene: terrain with ditches and allowed regions, the payload and every robot (body box,
-// legs by two-link IK, the arm to its handle), force arrows and the latest plan's footholds.
+// legs and arm from the recorded joint angles of a full-body run, else legs by IK to the recorded
+// feet and the arm to its handle), force arrows and the latest plan's footholds.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { FEET } from './run.js';
@@ -191,14 +192,17 @@ export class Scene3D {
       this.scene.add(body);
       const legRadius = Math.max(0.012, 0.09 * Math.min(rb.bodySize[1], rb.bodySize[2]));
       const armMat = new THREE.MeshStandardMaterial({ color: new THREE.Color(color).lerp(new THREE.Color('#333333'), 0.35), roughness: 0.6 });
-      const legs = FEET.map(() => {
+      const legs = FEET.map((footName) => {
         const foot = new THREE.Mesh(footGeo, footMat);
+        foot.name = `${rb.name}.${footName}.foot`;   // for tests
         foot.scale.setScalar(legRadius * 1.5);
         foot.castShadow = true;
         this.scene.add(foot);
         return { hipLink: new Segment(this.scene, legRadius, legMat), thigh: new Segment(this.scene, legRadius, legMat), calf: new Segment(this.scene, legRadius * 0.8, legMat), foot };
       });
-      const arm = { upper: new Segment(this.scene, legRadius * 1.1, armMat), fore: new Segment(this.scene, legRadius, armMat) };
+      // The arm: two links by IK, or the chain's links (base, joints, hand) from the joint angles.
+      const armLinks = rb.arm ? rb.arm.joints.length + 1 : 2;
+      const arm = Array.from({ length: armLinks }, (_, k) => new Segment(this.scene, legRadius * (k < armLinks / 2 ? 1.1 : 0.9), armMat));
       const grf = FEET.map(() => new Arrow(this.scene, GRF_COLOR, 0.008));
       const handArrow = new Arrow(this.scene, HAND_COLOR, 0.01);
       const marker = new THREE.MeshBasicMaterial({ color, transparent: true, opacity: 0.75, depthWrite: false });
@@ -260,33 +264,36 @@ export class Scene3D {
       if (!view.body.visible) return;
       view.body.position.set(...p);
       view.body.quaternion.set(q[1], q[2], q[3], q[0]);
-      const back = rotate(q, [-1, 0, 0]);   // Unitree knees point backwards
       FEET.forEach((foot, f) => {
+        // From the recorded joint angles (full-body plant), else by IK to the recorded foot.
         const leg = view.legs[f];
-        const hip = add(p, rotate(q, rb.hips[f]));
-        const lateral = f % 2 === 0 ? rb.hipOffset : -rb.hipOffset;   // left legs LF, LH at +y
-        const thighRoot = add(hip, rotate(q, [0, lateral, 0]));
-        const { p: pf, stance } = run.foot(i, f, t);
-        const footP = finite3(pf) ? pf : add(thighRoot, rotate(q, [0, 0, -(rb.thigh + rb.calf) * 0.9]));
-        const knee = twoLinkJoint(thighRoot, footP, rb.thigh, rb.calf, back);
-        leg.hipLink.set(hip, thighRoot);
-        leg.thigh.set(thighRoot, knee);
-        leg.calf.set(knee, footP);
-        leg.foot.position.set(...footP);
-        const force = stance ? run.vec(`${rb.name}.${foot}.f`, t) : [0, 0, 0];
-        view.grf[f].set(footP, force.map((v) => v * FORCE_SCALE));
+        const pose = run.leg(i, f, t);
+        leg.hipLink.set(pose.hip, pose.thigh);
+        leg.thigh.set(pose.thigh, pose.knee);
+        leg.calf.set(pose.knee, pose.foot);
+        leg.foot.visible = finite3(pose.foot);
+        if (leg.foot.visible) leg.foot.position.set(...pose.foot);
+        const force = pose.stance ? run.vec(`${rb.name}.${foot}.f`, t) : [0, 0, 0];
+        view.grf[f].set(finite3(pose.ground) ? pose.ground : pose.foot, force.map((v) => v * FORCE_SCALE));
         const fh = run.foothold(i, f, t);
         const marker = view.footholds[f];
         marker.visible = fh !== null;
         if (fh) marker.position.set(fh[0], fh[1], fh[2] + 0.006);
       });
-      // The arm: shoulder on the body to the hand on its handle, elbow up.
-      const shoulder = add(p, rotate(q, rb.shoulder));
-      const hand = run.hand(i, t);
-      const link = Math.max(0.05, rb.armReach * 0.55);
-      const elbow = twoLinkJoint(shoulder, hand, link, link, [0, 0, 1]);
-      view.arm.upper.set(shoulder, elbow);
-      view.arm.fore.set(elbow, hand);
+      // The arm: from its joint angles (full-body plant), else shoulder on the body to the hand on
+      // its handle, elbow up.
+      let points = run.armFromJoints(i, t);
+      if (!points) {
+        const shoulder = add(p, rotate(q, rb.shoulder));
+        const link = Math.max(0.05, rb.armReach * 0.55);
+        const handle = run.hand(i, t);
+        points = [shoulder, twoLinkJoint(shoulder, handle, link, link, [0, 0, 1]), handle];
+      }
+      view.arm.forEach((segment, k) => {
+        if (k + 1 < points.length) segment.set(points[k], points[k + 1]);
+        else segment.mesh.visible = false;
+      });
+      const hand = points[points.length - 1];
       // The payload receives -hand.f (the trajectory records the wrench on the robot).
       const fHand = run.vec(`${rb.name}.hand.f`, t).map((v) => -v * FORCE_SCALE);
       view.handArrow.set(hand, fHand);

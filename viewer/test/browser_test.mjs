@@ -6,6 +6,7 @@
 // body per robot. The screenshot is saved for the README. A run whose robot names, scenario name
 // and description are markup shows them as text and runs none of it, and the page's
 // Content-Security-Policy refuses inline handlers, injected scripts and any load (issue 12, item 5).
+// A short run on the full-body plant is drawn from its joint angles, where MuJoCo measured it.
 //
 //   node browser_test.mjs --write-replay BIN --build-dir B --source-dir S --work DIR
 //                         [--chromium /usr/bin/chromium] [--screenshot OUT.png] [--caravan BIN]
@@ -207,6 +208,83 @@ test('push replay loads offline, renders the push and holds one body per robot',
     assert.deepEqual(problems, []);
   } finally {
     await context.close();
+  }
+});
+
+// A short run of the push scenario on the full-body plant (MuJoCo), when the caravan tool is built:
+// null otherwise (the synthetic fixtures have no joint angles).
+function fullBodyRun() {
+  const caravan = findCaravan();
+  const scenario = path.join(args.sourceDir, 'scenarios', 'push.yaml');
+  if (!caravan || !fs.existsSync(scenario)) return null;
+  const yaml = fs.readFileSync(scenario, 'utf8').replace(/^duration:.*$/m, 'duration: 0.8');
+  const file = path.join(args.work, 'push_mujoco.yaml');
+  fs.writeFileSync(file, yaml);
+  const out = path.join(args.work, 'push_mujoco');
+  fs.rmSync(out, { recursive: true, force: true });
+  const r = run(caravan, ['run', file, '--plant', 'mujoco', '--out', out], { timeout: 480000 });
+  assert.ok(fs.existsSync(path.join(out, 'trajectory.csv')), `caravan run ${file} --plant mujoco failed (exit ${r.status}):\n${r.stdout}\n${r.stderr}`);
+  const w = run(args.writeReplay, [out]);
+  assert.equal(w.status, 0, `WriteReplay failed: ${w.stderr}`);
+  return out;
+}
+
+// The full-body plant records joint angles: the page draws legs and arms from them (not by IK),
+// and the drawn feet and hands land where the simulator measured them, which checks the Unitree
+// leg conventions and the arm's chain against MuJoCo. A single-rigid-body run is drawn by IK.
+test('a full-body run is drawn from its joint angles, a single-rigid-body run by IK', async (t) => {
+  const dir = fullBodyRun();
+  if (!dir) {
+    t.skip('the caravan tool is not built: no full-body run');
+    return;
+  }
+  const { context, page, problems, network } = await openReplay(dir);
+  try {
+    const seen = await page.evaluate(() => {
+      const r = window.caravanReplay, run = r.run;
+      const times = [0.25, 0.5, 0.75].map((s) => r.t0 + s * (r.t1 - r.t0));
+      const out = { drawn: run.robots.map((rb) => rb.drawn), feet: [], hands: [] };
+      for (const t of times) {
+        r.seek(t);
+        run.robots.forEach((rb, i) => {
+          ['LF', 'RF', 'LH', 'RH'].forEach((foot, f) => {
+            const mesh = r.scene.getObjectByName(`${rb.name}.${foot}.foot`);
+            out.feet.push({
+              name: `${rb.name}.${foot} at ${t.toFixed(3)}`,
+              drawn: mesh ? [mesh.position.x, mesh.position.y, mesh.position.z] : null,
+              fk: run.legFromJoints(i, f, t).foot,
+              recorded: run.vec(`${rb.name}.${foot}.p`, t),
+            });
+          });
+          out.hands.push({ name: `${rb.name} at ${t.toFixed(3)}`, fk: run.armFromJoints(i, t).at(-1), handle: run.hand(i, t) });
+        });
+      }
+      return out;
+    });
+    for (const d of seen.drawn) assert.deepEqual(d, { legs: 'joints', arm: 'joints' });
+    const dist = (a, b) => Math.hypot(...a.map((v, i) => v - b[i]));
+    for (const f of seen.feet) {
+      assert.ok(f.drawn && dist(f.drawn, f.fk) < 1e-9, `${f.name}: the foot is drawn at ${f.drawn}, not at its FK ${f.fk}`);
+      // The simulator records the contact point: the foot sphere's centre less its radius (~2.7 cm).
+      assert.ok(Math.hypot(f.fk[0] - f.recorded[0], f.fk[1] - f.recorded[1]) < 0.01, `${f.name}: FK ${f.fk} vs recorded ${f.recorded}`);
+      const up = f.fk[2] - f.recorded[2];
+      assert.ok(up > 0 && up < 0.04, `${f.name}: FK foot ${up} m above the recorded contact point`);
+    }
+    for (const h of seen.hands) assert.ok(dist(h.fk, h.handle) < 0.01, `${h.name}: FK hand ${h.fk} vs handle ${h.handle}`);
+    const stats = await canvasStats(page);
+    assert.ok(stats.variance > 100, `the 3D canvas looks blank (variance ${stats.variance})`);
+    assert.deepEqual(network, []);
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+  const srbd = await openReplay(runs.push);
+  try {
+    const drawn = await srbd.page.evaluate(() => window.caravanReplay.run.robots.map((rb) => rb.drawn));
+    for (const d of drawn) assert.deepEqual(d, { legs: 'ik', arm: 'ik' });
+    assert.deepEqual(srbd.problems, []);
+  } finally {
+    await srbd.context.close();
   }
 });
 
