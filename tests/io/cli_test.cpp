@@ -396,3 +396,67 @@ TEST_F(Cli, ExportQpWritesMatrixMarketFilesOfTheStagewiseQp) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, FullBodyRunWritesJointColumnsAndReproducesFromItsConfig) {
+  const fs::path out = FreshDir("fb");
+  const Result r = RunCli({"run", TestScenario("fb_short_trot.yaml"), "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const std::string csv = ReadFile(out / "trajectory.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  for (const char* col : {",robot1.FL_hip_joint.q,robot1.FL_hip_joint.tau,", ",robot2.joint6.tau,",
+                          ",robot1.grasp.error,", ",robot2.RH.planned_contact"}) {
+    EXPECT_NE(header.find(col), std::string::npos) << col;
+  }
+  // The single-rigid-body columns come first, unchanged.
+  EXPECT_EQ(header.rfind("t,payload.p.x,payload.p.y,payload.p.z,", 0), 0u);
+  const auto summary = nlohmann::json::parse(ReadFile(out / "summary.json"));
+  EXPECT_EQ(summary["plant"], "mujoco");
+  ASSERT_EQ(summary["full_body"]["robots"].size(), 2u);
+  EXPECT_TRUE(summary["full_body"]["robots"][0]["saturated_steps"].contains("hip"));
+  EXPECT_EQ(summary["failure_counts"]["grasp_torn"], 0);
+  // MuJoCo is deterministic: the run folder's config.json gives the same trajectory, byte for byte.
+  const fs::path again = FreshDir("fb_again");
+  const Result r2 = RunCli({"run", (out / "config.json").string(), "--out", again.string()});
+  ASSERT_EQ(r2.exit_code, 0) << r2.out;
+  EXPECT_TRUE(csv == ReadFile(again / "trajectory.csv"));
+}
+
+TEST_F(Cli, ModelWritesAnMjcfAndTheHeightFieldBesideIt) {
+  const fs::path dir = FreshDir("model");
+  fs::create_directories(dir);
+  const Result flat = RunCli({"model", TestScenario("fb_short_trot.yaml"), "--out", (dir / "team.xml").string()});
+  ASSERT_EQ(flat.exit_code, 0) << flat.out;
+  EXPECT_NE(ReadFile(dir / "team.xml").find("<mujoco model=\"caravan_team\">"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "team.hfield"));
+  // The ramp: a height field in MuJoCo's binary format (int32 rows, int32 columns, float32 data).
+  const std::string ramp = (fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "ramp.yaml").string();
+  const Result r = RunCli({"model", ramp, "--out", (dir / "ramp.xml").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("warning: payload.inertia diag(1.6, 24, 1.6) kg m^2 is no rigid body's"), std::string::npos) << r.out;
+  const std::string hf = ReadFile(dir / "ramp.hfield");
+  ASSERT_GE(hf.size(), 8u);
+  int32_t rows = 0, cols = 0;
+  std::memcpy(&rows, hf.data(), 4);
+  std::memcpy(&cols, hf.data() + 4, 4);
+  EXPECT_GT(rows, 10);
+  EXPECT_GT(cols, 10);
+  EXPECT_EQ(hf.size(), 8u + 4u * static_cast<size_t>(rows) * static_cast<size_t>(cols));
+  EXPECT_NE(ReadFile(dir / "ramp.xml").find("file=\"ramp.hfield\""), std::string::npos);
+}
+
+TEST_F(Cli, FullBodyPlantRefusesRobotsWithoutPresetsBeforeWritingAnything) {
+  const fs::path dir = FreshDir("nopreset");
+  const fs::path yaml = dir.string() + ".yaml";
+  std::ofstream(yaml) << "name: x\nrobots:\n  - {handle: [1.2, 0, 0]}\n  - {handle: [-1.2, 0, 0]}\n";
+  const fs::path out = dir / "run";
+  const Result r = RunCli({"run", yaml.string(), "--plant", "mujoco", "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 2) << r.out;
+  EXPECT_NE(r.out.find("plant mujoco: robot 1 has no preset"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(RunCli({"run", yaml.string(), "--plant", "bullet"}).exit_code, 2);
+  EXPECT_EQ(RunCli({"model", yaml.string(), "--out", (dir.string() + ".xml")}).exit_code, 2);
+}
+
+}  // namespace
