@@ -23,6 +23,7 @@ mpc:
     friction: {K: 1000.0, eps: 0.02}
     ditch: {K: 1000.0, eps: 0.02}
     region: {K: 1000.0, eps: 0.02}
+    actuator: {K: 1000.0, eps: 0.02}
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}

@@ -16,6 +16,7 @@ mpc:
     friction: {K: 1000.0, eps: 0.02}
     ditch: {K: 1000.0, eps: 0.02}
     region: {K: 1000.0, eps: 0.02}
+    actuator: {K: 1000.0, eps: 0.02}
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}
 payload: {mass: 16.0, inertia: [0.06, 23.55, 23.55], size: [4.2, 0.15, 0.15], initial_position: [0.0, 0.0]}

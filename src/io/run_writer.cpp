@@ -136,9 +136,13 @@ std::vector<std::string> TrajectoryColumns(const SimulationConfig& config) {
   return cols;
 }
 
+// mpc.csv's columns are only ever appended to: constraint kinds after these come last in a row.
+constexpr int kFirstReleaseConstraintKinds = static_cast<int>(ConstraintKind::kRegion) + 1;
+
 std::vector<std::string> MpcColumns(const SimulationConfig& config) {
   std::vector<std::string> cols = {"t", "status", "iterations", "cost", "merit", "step_norm", "alpha"};
-  for (int k = 0; k < kNumConstraintKinds; ++k) {
+  // The kinds of the first release in place; kinds added since go at the end of the row.
+  for (int k = 0; k < kFirstReleaseConstraintKinds; ++k) {
     cols.push_back(std::string("viol.") + ToString(static_cast<ConstraintKind>(k)));
   }
   for (const char* c : {"time.derivatives_ms", "time.qp_ms", "time.line_search_ms", "time.total_ms", "time.wall_ms",
@@ -151,6 +155,9 @@ std::vector<std::string> MpcColumns(const SimulationConfig& config) {
       cols.push_back(p + ".t");
       AddVec(cols, p);
     }
+  }
+  for (int k = kFirstReleaseConstraintKinds; k < kNumConstraintKinds; ++k) {
+    cols.push_back(std::string("viol.") + ToString(static_cast<ConstraintKind>(k)));
   }
   return cols;
 }
@@ -397,7 +404,7 @@ void RunWriter::OnMpcStep(const MpcStepView& view) {
   Put(s.merit);
   Put(s.step_norm);
   Put(s.line_search_alpha);
-  for (int k = 0; k < kNumConstraintKinds; ++k) Put(s.max_violation[Z(k)]);
+  for (int k = 0; k < kFirstReleaseConstraintKinds; ++k) Put(s.max_violation[Z(k)]);
   Put(s.time_derivatives_ms);
   Put(s.time_qp_ms);
   Put(s.time_line_search_ms);
@@ -413,6 +420,7 @@ void RunWriter::OnMpcStep(const MpcStepView& view) {
       Put(td.valid ? td.p_W.z() : nan);
     }
   }
+  for (int k = kFirstReleaseConstraintKinds; k < kNumConstraintKinds; ++k) Put(s.max_violation[Z(k)]);
   EndRow(mpc_, mpc_path_, mpc_written_, mpc_failed_);
 }
 

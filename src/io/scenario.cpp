@@ -541,13 +541,14 @@ void FillPenaltySettings(Table<PenaltySettings>& t) {
 
 void FillPenalty(Table<PenaltyFamilies>& t) {
   t.note =
-      "The C² penalty (15) per inequality family, in the family's unit (metres or newtons). The deprecated "
+      "The C² penalty (15) per inequality family, in the family's unit (metres, newtons or newton metres). The deprecated "
       "`K` "
       "and `eps` directly under `mpc.penalty` set every family; when both forms appear, they apply first and "
       "the per-family keys override them.";
   const char* what[] = {
       "(8a) leg reach, metres",      "(8b) arm reach, metres", "(9) unilateral contact, newtons",
-      "(10) friction cone, newtons", "(11) ditches, metres",   "convex allowed regions, metres"};
+      "(10) friction cone, newtons", "(11) ditches, metres",   "convex allowed regions, metres",
+      "actuator limits (hip-abduction and hand torque; not in the paper), newton metres"};
   std::vector<std::string> families;
   for (int f = 0; f < kNumPenaltyFamilies; ++f) {
     const auto family = static_cast<PenaltyFamily>(f);
@@ -575,6 +576,9 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
   t.Field("friction", kBool, AT(friction), "", "(10) friction pyramid");
   t.Field("ditches", kBool, AT(ditches), "", "(11) no stance foot in a ditch");
   t.Field("regions", kBool, AT(regions), "", "stance feet inside the allowed regions");
+  t.Field("actuator", kBool, AT(actuator), "",
+          "stance hip-abduction torques and hand torques within the robots' hip_torque_limit and "
+          "hand_torque_limit (not in the paper)");
 }
 
 void FillSqp(Table<SqpSettings>& t) {
@@ -817,6 +821,19 @@ void FillRobot(Table<RobotEntry>& t) {
   t.Field("arm_reach", kPositive, AT(robot.arm_reach), "m", "shoulder-to-hand limit l_h of (8b)");
   t.Field("hand_offset", kVec3, AT(robot.hand_offset_B), "m", "default hand position, body frame");
   t.Field("nominal_height", kPositive, AT(robot.nominal_height), "m", "CoM height at nominal stance");
+  // A limit or none (null, written for infinity: JSON has no infinity).
+  const Codec<double> kLimitOrNone{"number > 0 | null",
+                                   [](const At& a) {
+                                     if (a.node.IsNull()) return std::numeric_limits<double>::infinity();
+                                     return kPositive.read(a);
+                                   },
+                                   [](const double& v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }};
+  t.Field("hip_torque_limit", kLimitOrNone, AT(robot.hip_torque_limit), "N m",
+          "hip-abduction joint torque limit (mpc.constraints.actuator); null: none")
+      .Default("the preset URDF's effort, else none");
+  t.Field("hand_torque_limit", kLimitOrNone, AT(robot.hand_torque_limit), "N m",
+          "limit on each axis of the hand torque (mpc.constraints.actuator); null: none")
+      .Default("the arm URDF's smallest joint effort, else none");
   t.Field("hip_offset", kNonNegative, AT(robot.hip_offset), "m", "lateral hip-to-thigh (drawing only)");
   t.Field("thigh_length", kPositive, AT(robot.thigh_length), "m", "drawing only");
   t.Field("calf_length", kPositive, AT(robot.calf_length), "m", "drawing only");
@@ -1285,6 +1302,7 @@ mpc:
     friction: {K: 1000.0, eps: 0.02}
     ditch: {K: 1000.0, eps: 0.02}
     region: {K: 1000.0, eps: 0.02}
+    actuator: {K: 1000.0, eps: 0.02}
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}

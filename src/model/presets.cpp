@@ -3,6 +3,8 @@
 // into the single rigid body of Assumptions 1 and 2.
 #include "caravan/model/presets.hpp"
 
+#include "caravan/model/urdf.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Eigenvalues>
@@ -11,6 +13,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -278,6 +281,20 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
   details.hand_link = hand_link;
   details.hand_point = hand_point_L;
   details.com_T = lumped.com;
+  // Actuator limits from the URDFs' efforts: the hip-abduction joints, and the arm's weakest joint as a
+  // conservative bound on each axis of the hand torque.
+  if (const auto tree = ReadUrdf(details.urdf, &error)) {
+    for (const UrdfJoint& j : tree->joints) {
+      if (j.name == "FL_hip_joint" && j.effort > 0.0) robot.hip_torque_limit = j.effort;
+    }
+  }
+  if (const auto tree = ReadUrdf(arm_urdf, &error)) {
+    double weakest = std::numeric_limits<double>::infinity();
+    for (const UrdfJoint& j : tree->joints) {
+      if (j.type != JointType::kFixed && j.effort > 0.0) weakest = std::min(weakest, j.effort);
+    }
+    robot.hand_torque_limit = weakest;
+  }
   for (int f = 0; f < kNumFeet; ++f) {
     const auto i = static_cast<size_t>(f);
     robot.hip_B[i] = quad->hip_T[i] - lumped.com;

@@ -28,6 +28,12 @@ std::string CheckInertia(const Mat3& inertia, const std::string& who) {
 
 std::string ValidateTeam(const TeamDescription& team) {
   if (team.robots.empty()) return "team.robots is empty: a team needs at least one robot";
+  for (size_t i = 0; i < team.robots.size(); ++i) {
+    const RobotDescription& r = team.robots[i];
+    if (!(r.hip_torque_limit > 0.0) || !(r.hand_torque_limit > 0.0)) {
+      return "robots[" + std::to_string(i) + "]: hip_torque_limit and hand_torque_limit must be positive";
+    }
+  }
   if (!IsFinite(team.gravity)) return "team.gravity is not finite";
   const auto& pl = team.payload;
   if (!(pl.mass > 0.0) || !std::isfinite(pl.mass)) return "payload.mass must be positive and finite";

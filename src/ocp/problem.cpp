@@ -138,6 +138,7 @@ const char* ToString(ConstraintKind kind) {
     case ConstraintKind::kFriction: return "friction";
     case ConstraintKind::kDitch: return "ditch";
     case ConstraintKind::kRegion: return "region";
+    case ConstraintKind::kActuator: return "actuator";
     case ConstraintKind::kCount: break;
   }
   return "unknown";
@@ -151,6 +152,7 @@ PenaltyFamily FamilyOf(ConstraintKind kind) {
     case ConstraintKind::kFriction: return PenaltyFamily::kFriction;
     case ConstraintKind::kDitch: return PenaltyFamily::kDitch;
     case ConstraintKind::kRegion: return PenaltyFamily::kRegion;
+    case ConstraintKind::kActuator: return PenaltyFamily::kActuator;
     default: return PenaltyFamily::kCount;
   }
 }
@@ -163,6 +165,7 @@ ConstraintKind KindOf(PenaltyFamily family) {
     case PenaltyFamily::kFriction: return ConstraintKind::kFriction;
     case PenaltyFamily::kDitch: return ConstraintKind::kDitch;
     case PenaltyFamily::kRegion: return ConstraintKind::kRegion;
+    case PenaltyFamily::kActuator: return ConstraintKind::kActuator;
     case PenaltyFamily::kCount: break;
   }
   return ConstraintKind::kCount;

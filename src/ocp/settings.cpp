@@ -15,6 +15,7 @@ const char* ToString(PenaltyFamily family) {
     case PenaltyFamily::kFriction: return "friction";
     case PenaltyFamily::kDitch: return "ditch";
     case PenaltyFamily::kRegion: return "region";
+    case PenaltyFamily::kActuator: return "actuator";
     case PenaltyFamily::kCount: break;
   }
   return "unknown";

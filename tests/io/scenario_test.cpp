@@ -356,8 +356,8 @@ mpc:
 std::string NewPenalty() {
   std::string text =
       std::string(kOldPenalty).substr(0, std::string(kOldPenalty).find("  penalty:")) + "  penalty:\n";
-  for (const char* f : {"leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region"}) {
-    text += "    " + std::string(f) + ": {K: 1000.0, eps: 0.02}\n";
+  for (int f = 0; f < kNumPenaltyFamilies; ++f) {  // every family, those added since included
+    text += "    " + std::string(ToString(static_cast<PenaltyFamily>(f))) + ": {K: 1000.0, eps: 0.02}\n";
   }
   return text;
 }
@@ -372,7 +372,7 @@ TEST(ScenarioDeprecation, TheSinglePenaltyLoadsLikeEveryFamilyWithOneWarningNami
   EXPECT_EQ(w.rfind("old.yaml:6:16: warning: mpc.penalty.K and mpc.penalty.eps are deprecated", 0), 0u) << w;
   EXPECT_NE(
       w.find("use mpc.penalty.<family>.K and mpc.penalty.<family>.eps (leg_reach, arm_reach, unilateral, "
-             "friction, ditch, region)"),
+             "friction, ditch, region, actuator)"),
       std::string::npos)
       << w;
   for (const PenaltySettings& p : old.config.mpc.ocp.penalty.family) {
@@ -381,7 +381,7 @@ TEST(ScenarioDeprecation, TheSinglePenaltyLoadsLikeEveryFamilyWithOneWarningNami
   }
   // config.json has the per-family form only.
   const auto penalty = nlohmann::json::parse(ScenarioToJson(old))["mpc"]["penalty"];
-  EXPECT_EQ(penalty.size(), 6u);
+  EXPECT_EQ(penalty.size(), static_cast<size_t>(kNumPenaltyFamilies));
   EXPECT_FALSE(penalty.contains("K"));
   EXPECT_EQ(penalty["friction"]["eps"], 0.02);
   // Only K: one warning, for K.

@@ -33,7 +33,11 @@ struct Problem {
 void Build(Problem& pb, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const TeamDescription team = testing::BeamTeam(kR);
+  TeamDescription team = testing::BeamTeam(kR);
+  for (RobotDescription& r : team.robots) {  // actuator limits on: their term writes residuals too
+    r.hip_torque_limit = 20.0;
+    r.hand_torque_limit = 30.0;
+  }
   Terrain terrain;
   terrain.height = std::make_shared<RampTerrain>(0.6, 0.4, 0.5);
   terrain.ditches.push_back(Ditch{1.0, 0.2, -1.3, 0.1});
@@ -45,6 +49,7 @@ void Build(Problem& pb, unsigned seed) {
   settings.horizon = kN;
   settings.penalty[PenaltyFamily::kDitch].eps = 10.0;
   settings.penalty[PenaltyFamily::kRegion].eps = 10.0;
+  settings.constraints.actuator = true;
   pb.ocp.Setup(team, terrain, settings);
   std::vector<GaitSchedule> gaits{GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl(), 0.3)};
   std::vector<ContactFlags> samples(kN + 2);
@@ -196,7 +201,7 @@ TEST(Terms, StandardListNamesEveryTermOnceWithItsEquation) {
   }
   for (const char* expected : {"body_tracking", "foothold_tracking", "foot_force_regularization",
                                "landing_regularization", "hand_wrench_regularization", "arm_reach", "leg_reach",
-                               "ditch_avoidance", "allowed_regions", "unilateral", "friction_pyramid"}) {
+                               "ditch_avoidance", "allowed_regions", "unilateral", "friction_pyramid", "actuator_limits"}) {
     EXPECT_EQ(names.count(expected), 1u) << expected;
   }
 }

@@ -2,6 +2,7 @@
 /// Descriptions of the bodies of a team (paper §III-A): one payload (index 0) and R >= 1 robots
 /// (indices 1..R). Descriptions are plain data, validated once by ValidateTeam and then const.
 #include <array>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,10 @@ struct RobotDescription {
   double arm_reach = 0.4;                           ///< l_h: shoulder-to-hand limit of (8b) [m]
   Vec3 hand_offset_B = Vec3(0.25, 0.0, 0.35);       ///< r^_h: default hand position, body frame
   double nominal_height = 0.42;                     ///< CoM height over flat ground at nominal stance [m]
+  /// Actuator limits (ConstraintSwitches::actuator): the hip-abduction joints' torque and each axis of
+  /// the hand torque [N m]; infinity: none. Presets take them from their URDFs' efforts.
+  double hip_torque_limit = std::numeric_limits<double>::infinity();
+  double hand_torque_limit = std::numeric_limits<double>::infinity();
   // Kinematics used only to draw the legs (the controller never sees joints).
   double hip_offset = 0.0;                  ///< lateral hip-to-thigh offset [m]
   double thigh_length = 0.25;               ///< [m]

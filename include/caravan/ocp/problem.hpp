@@ -34,10 +34,12 @@ enum class ConstraintKind : int {
   kFriction,      ///< (10)
   kDitch,         ///< (11)
   kRegion,        ///< convex allowed regions
+  kActuator,      ///< hip-abduction and hand torque limits [N m]
   kCount
 };
 inline constexpr int kNumConstraintKinds = static_cast<int>(ConstraintKind::kCount);
-/// "dynamics", "touchdown", "stance", "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region".
+/// "dynamics", "touchdown", "stance", "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region",
+/// "actuator".
 const char* ToString(ConstraintKind kind);
 
 inline constexpr int kRobotStateDim = kBodyTangentDim + 2 * kNumFeet;  // 20

@@ -37,10 +37,11 @@ enum class PenaltyFamily : int {
   kFriction,      ///< (10), newtons
   kDitch,         ///< (11), metres
   kRegion,        ///< convex allowed regions, metres
+  kActuator,      ///< joint-torque and hand-torque limits, newton metres (not in the paper)
   kCount
 };
 inline constexpr int kNumPenaltyFamilies = static_cast<int>(PenaltyFamily::kCount);
-/// "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region" (the scenario keys).
+/// "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region", "actuator" (the scenario keys).
 const char* ToString(PenaltyFamily family);
 
 /// (K, eps) per family, in the family's units. Default: Table I's K = 42, eps = 1e-4 for every family.
@@ -61,6 +62,10 @@ struct ConstraintSwitches {
   bool friction = true;    ///< (10)
   bool ditches = true;     ///< (11)
   bool regions = true;     ///< convex allowed regions
+  /// Actuator limits (not in the paper): each stance leg's hip-abduction torque and each hand's torque
+  /// within the robot's hip_torque_limit and hand_torque_limit. Off by default: the paper's plans
+  /// assume unlimited hands and legs.
+  bool actuator = false;
 };
 
 struct OcpSettings {

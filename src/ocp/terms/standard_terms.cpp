@@ -14,6 +14,7 @@ TermList StandardTerms() {
   terms.push_back(terms::MakeDitchAvoidance());
   terms.push_back(terms::MakeAllowedRegions());
   terms.push_back(terms::MakeUnilateral());
+  terms.push_back(terms::MakeActuatorLimits());
   terms.push_back(terms::MakeFrictionPyramid());
   return terms;
 }
