@@ -607,6 +607,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
   t.Field("dt", kPositive, AT(mpc.ocp.dt), "s", "shooting interval");
   t.Field("mu", kPositive, AT(mpc.ocp.mu), "", "friction coefficient of (10)");
+  t.Field("ditch_margin", kNonNegative, AT(mpc.ocp.ditch_margin), "m",
+          "(11) keeps stance feet this much beyond each ditch's edge (a real foot's landing error and rolling)");
   t.Field("reference_leash", kNumber, AT(mpc.ocp.reference_leash), "m",
           "how far the payload reference may run ahead of the payload; <= 0: no cap");
   t.Field("delay_by_solve_time", kBool, AT(delay_by_solve_time), "",

@@ -42,6 +42,7 @@ std::string OcpSettings::Validate() const {
     if (!(p.eps > 0.0) || !std::isfinite(p.eps)) return key + ".eps must be positive";
   }
   if (!std::isfinite(reference_leash)) return "mpc.reference_leash must be finite";
+  if (!(ditch_margin >= 0.0) || !std::isfinite(ditch_margin)) return "mpc.ditch_margin must be non-negative and finite";
   return {};
 }
 

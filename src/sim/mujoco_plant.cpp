@@ -347,8 +347,14 @@ void MujocoPlant::ApplyInputs(const TeamInput& u) {
       }
       Vec3 F;  // force the leg's torques exert on the foot (stance: on the ground)
       bool gravity_comp = false;
-      if (ft.contact) {
+      if (ft.contact && s.measured[Z(i - 1)][Z(f)]) {
         F = -ui.f_W[Z(f)] - fb_.stance_kd * v_foot;  // tau = -J' f_plan
+      } else if (ft.contact) {
+        // A stance foot that lost the ground: a force has nothing to push on, so hold the foot where it
+        // landed (pressed slightly down) until it touches again, instead of letting the leg fling.
+        const Vec3 p_des = ft.p_W - 0.01 * Vec3::UnitZ();
+        F = fb_.swing_kp * (p_des - feet_W_[Z(i - 1)][Z(f)]) - fb_.swing_kd * v_foot;
+        gravity_comp = true;
       } else {
         const Vec3 target = ft.has_target && ft.target_p_W.allFinite() ? ft.target_p_W : HipOnTerrain(i, f);
         const double span = ft.touchdown_time - ft.liftoff_time;

@@ -30,7 +30,7 @@ struct Problem {
 
 // A ramp with a ditch and a stepping stone under the feet, trotting with a turn; blends so wide that
 // every ditch and region face writes residuals (their Jacobians do not depend on eps).
-void Build(Problem& pb, unsigned seed) {
+void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   TeamDescription team = testing::BeamTeam(kR);
@@ -50,6 +50,7 @@ void Build(Problem& pb, unsigned seed) {
   settings.penalty[PenaltyFamily::kDitch].eps = 10.0;
   settings.penalty[PenaltyFamily::kRegion].eps = 10.0;
   settings.constraints.actuator = true;
+  settings.ditch_margin = ditch_margin;
   pb.ocp.Setup(team, terrain, settings);
   std::vector<GaitSchedule> gaits{GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl(), 0.3)};
   std::vector<ContactFlags> samples(kN + 2);
@@ -245,6 +246,35 @@ TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) {
   EXPECT_GT(differing_bits, compared / 2) << "of " << compared << " nonzero entries";
   // ... and every term was exercised.
   for (const auto& term : StandardTerms()) EXPECT_EQ(written.count(term->name()), 1u) << term->name() << " wrote nothing";
+}
+
+// mpc.ditch_margin widens every ditch on both sides: each ditch residual grows by exactly the margin,
+// with the same Jacobian (the fixture's blend is wide enough that every ditch writes at every stance).
+TEST(Terms, DitchMarginShiftsEveryDitchResidualByTheMargin) {
+  Problem plain, widened;
+  Build(plain, 5);
+  Build(widened, 5, 0.05);
+  const StageTerm* a = nullptr;
+  const StageTerm* b = nullptr;
+  for (const auto& t : plain.ocp.model().terms) {
+    if (std::string(t->name()) == "ditch_avoidance") a = t.get();
+  }
+  for (const auto& t : widened.ocp.model().terms) {
+    if (std::string(t->name()) == "ditch_avoidance") b = t.get();
+  }
+  ASSERT_TRUE(a && b);
+  int compared = 0;
+  for (int k = 0; k <= kN; ++k) {
+    const auto x = Record(plain.ocp, *a, plain.it, k);
+    const auto y = Record(widened.ocp, *b, widened.it, k);
+    ASSERT_EQ(x.size(), y.size()) << "stage " << k;
+    for (size_t i = 0; i < x.size(); ++i) {
+      EXPECT_NEAR(y[i].h(0) - x[i].h(0), 0.05, 1e-12);
+      EXPECT_TRUE(y[i].J.isApprox(x[i].J, 0.0) || (y[i].J - x[i].J).norm() == 0.0);
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 10);
 }
 
 // The QP's Hessian blocks are the Gauss-Newton model: sum over least-squares blocks of 2 J' W J and

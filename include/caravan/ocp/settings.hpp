@@ -77,6 +77,9 @@ struct OcpSettings {
   ConstraintSwitches constraints;
   /// Cap on how far the payload reference may run ahead of the measured payload [m]; <= 0: no cap.
   double reference_leash = 0.3;
+  /// (11) keeps stance feet this much farther from every ditch than its half width [m] (not in the
+  /// paper): room for a real foot's landing error and the rolling of its sphere in stance.
+  double ditch_margin = 0.0;
   std::string Validate() const;  ///< empty when valid, else a message naming the field
 };
 
