@@ -330,13 +330,11 @@ void MujocoPlant::ApplyInputs(const TeamInput& u) {
     mj_applyFT(m, d, force, torque, point, body, d->qfrc_applied);
   }
   const double t = time();
-  TerrainPoint tp;
   for (int i = 1; i <= R; ++i) {
     const RobotIds& ids = s.robots[Z(i - 1)];
     const RobotInput& ui = u[Z(i - 1)];
     FullBodyRobotStatus& st = status_.robots[Z(i - 1)];
     std::fill(st.tau.begin(), st.tau.end(), 0.0);
-    const BodyState& xi = x_[Z(i)];
     for (int f = 0; f < kNumFeet; ++f) {
       const FootIds& fi = ids.feet[Z(f)];
       PlantFoot& ft = feet_[Z(i - 1)][Z(f)];
@@ -377,8 +375,6 @@ void MujocoPlant::ApplyInputs(const TeamInput& u) {
         st.tau[Z(3 * f + k)] = tau;
       }
     }
-    (void)xi;
-    (void)tp;
     // The arm: the plan's hand wrench on the robot is what the payload pushes the hand with.
     mj_jacSite(m, d, s.jacp.data(), s.jacr.data(), ids.hand_site);
     for (size_t k = 0; k < ids.arm_dof.size(); ++k) {
