@@ -1,5 +1,6 @@
 #include "caravan/io/scenario.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <functional>
 #include <iomanip>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
@@ -82,6 +84,17 @@ std::string Describe(const YAML::Node& node) {
   return "something else";
 }
 
+/// "unknown key; did you mean 'x'? (allowed here: ...)"
+std::string UnknownKey(const std::string& name, const std::vector<std::string>& allowed) {
+  std::string best;
+  size_t best_d = 3;
+  for (const std::string& a : allowed) {
+    if (const size_t d = EditDistance(name, a); d < best_d) best_d = d, best = a;
+  }
+  return "unknown key" + (best.empty() ? "" : "; did you mean " + Quote(best) + "?") + " (allowed here: " +
+         JoinNames(allowed) + ")";
+}
+
 struct Reader {
   std::string file;
   Scenario* scenario;  ///< being read: takes the warnings; keys may refer to what was read before them
@@ -129,15 +142,7 @@ struct At {
       if (!it->first.IsScalar()) Child(it->first, path).Fail("keys must be plain names");
       const std::string name = it->first.Scalar();
       const At key = Child(it->first, Join(path, name));
-      if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
-        std::string best;
-        size_t best_d = 3;
-        for (const std::string& a : allowed) {
-          if (const size_t d = EditDistance(name, a); d < best_d) best_d = d, best = a;
-        }
-        key.Fail("unknown key" + (best.empty() ? "" : "; did you mean " + Quote(best) + "?") +
-                 " (allowed here: " + JoinNames(allowed) + ")");
-      }
+      if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) key.Fail(UnknownKey(name, allowed));
       if (!seen.insert(name).second) key.Fail("appears twice");
     }
   }
@@ -236,6 +241,8 @@ constexpr long kMaxRandomDitches = 10000;
 constexpr double kMaxDuration = 86400.0;      // s
 constexpr double kMaxPlantRate = 100000.0;    // Hz
 constexpr double kMaxPlantSteps = 1e9;        // duration x plant_rate
+constexpr long kMaxRobots = 16;
+constexpr size_t kMaxFileBytes = 16u << 20;   // a scenario file, checked before it is parsed
 
 bool ParseBool(const At& a) {
   const std::string s = a.node.IsScalar() && a.node.Tag() != "!" ? a.node.Scalar() : "";
@@ -243,12 +250,24 @@ bool ParseBool(const At& a) {
   if (s != "false" && s != "False" && s != "FALSE") a.Fail("expected true or false, got " + Describe(a.node));
   return false;
 }
-std::string ParseString(const At& a) {
+/// A string without control characters (NUL included); `text` also allows tabs and line breaks.
+std::string ParseString(const At& a, bool text) {
   if (!a.node.IsScalar()) a.Fail("expected a string, got " + Describe(a.node));
-  return a.node.Scalar();
+  const std::string& s = a.node.Scalar();
+  for (size_t i = 0; i < s.size(); ++i) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if ((c < 0x20 || c == 0x7f) && !(text && (c == '\t' || c == '\n'))) {
+      std::ostringstream os;
+      os << "must not contain control characters, got byte 0x" << std::hex << std::setw(2) << std::setfill('0')
+         << static_cast<int>(c) << " at offset " << std::dec << i;
+      a.Fail(os.str());
+    }
+  }
+  return s;
 }
 const Codec<bool> kBool{"true | false", ParseBool};
-const Codec<std::string> kString{"string", ParseString};
+const Codec<std::string> kString{"string, no control characters", [](const At& a) { return ParseString(a, false); }};
+const Codec<std::string> kText{"string (tabs and line breaks allowed)", [](const At& a) { return ParseString(a, true); }};
 /// One of `names`; anything else fails with "unknown <what> 'x' (known: ...)".
 Codec<std::string> OneOf(std::vector<std::string> names, std::string what) {
   return {JoinNames(names, " | "), [names, what](const At& a) {
@@ -319,6 +338,10 @@ const Codec<Mat3> kInertia{"[xx, yy, zz] | [[3], [3], [3]], symmetric positive d
 /// The documentation being written: the sections, and the rows of the table of deprecated keys.
 struct Doc {
   std::string md, deprecated;
+  /// The keys of each documented map, by its path with "[]" for list indices; the paths documented by
+  /// more than one table (terrain, by kind) are `shared`.
+  std::map<std::string, std::vector<std::string>> keys;
+  std::set<std::string> shared;
 };
 
 /// A default for the docs: "[0, 0, -9.81]", "1e-08", "true".
@@ -468,6 +491,9 @@ struct Table {
     d.md +=
         std::string(Z(std::min(level, 6)), '#') + " " + (title.empty() ? "`" + path + "`" : title) + "\n\n";
     if (!note.empty()) d.md += note + "\n\n";
+    std::vector<std::string> names;
+    for (const Key<T>& k : keys) names.push_back(k.name);
+    if (!d.keys.emplace(path, std::move(names)).second) d.shared.insert(path);
     d.md += "| key | type | unit | default | meaning |\n|---|---|---|---|---|\n";
     const T defaults{};
     for (const Key<T>& k : keys) {
@@ -864,6 +890,9 @@ void FillRobot(Table<RobotEntry>& t) {
 void ReadRobots(const At& a, Scenario& s) {
   a.ExpectList();
   if (a.size() == 0) a.Fail("a scenario needs at least one robot");
+  if (a.size() > Z(kMaxRobots)) {
+    a.Fail("at most " + std::to_string(kMaxRobots) + " robots, got " + std::to_string(a.size()));
+  }
   SimulationConfig& c = s.config;
   for (size_t i = 0; i < a.size(); ++i) {
     RobotEntry e = ReadSpec<FillRobot>(a[i]);
@@ -1137,10 +1166,14 @@ std::string ParseName(const At& a) {
 }
 
 void FillScenario(Table<Scenario>& t) {
+  t.note = "Bounds on the file itself: at most " + std::to_string(kMaxFileBytes >> 20) +
+           " MiB, refused before it is parsed; one YAML document (no second `---`); no explicit YAML tags "
+           "(`!!str 5`, `!!float`, `!custom`); no control characters (NUL included) in strings, except tabs "
+           "and line breaks in `description`; at most " + std::to_string(kMaxRobots) + " robots.";
   t.Field("name", Codec<std::string>{"string without slashes", ParseName}, AT(name), "",
           "names the run folder")
       .Default("the file's stem");
-  t.Field("description", kString, AT(description), "", "for people");
+  t.Field("description", kText, AT(description), "", "for people");
   t.Field("duration", Limit(kPositive, "number in (0, 86400]", "must be at most 86400 s (a day)",
                             [](double v) { return v <= kMaxDuration; }),
           AT(config.duration), "s", "simulated time; duration x plant_rate at most 1e9 steps");
@@ -1166,7 +1199,8 @@ void FillScenario(Table<Scenario>& t) {
       .always = true;
   t.Map("failures", Of<FillFailures>(), AT(config.failures), "failure checks");
   t.Map("payload", Of<FillPayload>(), AT(config), "the payload, as the controller knows it");
-  t.Custom("robots", "list of maps", "", "the team, robot 1 first", ReadRobots, WriteRobots)
+  t.Custom("robots", "list of 1 to " + std::to_string(kMaxRobots) + " maps", "", "the team, robot 1 first",
+           ReadRobots, WriteRobots)
       .Required("a scenario needs at least one robot")
       .Sub([](const std::string& p, int level, Doc& d) { Of<FillRobot>().Document(p + "[]", "", level, d); });
   t.Custom(
@@ -1233,6 +1267,106 @@ void FillScenario(Table<Scenario>& t) {
   };
 }
 
+/// The schema's maps and their keys, for Screen.
+const Doc& Schema() {
+  static const Doc d = [] {
+    Doc doc;
+    Of<FillScenario>().Document("", "", 2, doc);
+    return doc;
+  }();
+  return d;
+}
+
+// Checks the event stream before any tree is built: one document; no explicit tags (`!!str 5` must not
+// turn a number into a string, nor `!!float` a string into a number); the keys of every map the schema
+// documents known, so that a huge value under a misspelt key fails at the key, before it is parsed.
+class Screen : public YAML::EventHandler {
+ public:
+  explicit Screen(std::string file) : file_(std::move(file)) {}
+
+  void OnDocumentStart(const YAML::Mark& mark) override {
+    if (++documents_ > 1) {
+      Fail(mark, "", "a second YAML document (after '---'); a scenario file holds exactly one");
+    }
+  }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& mark, YAML::anchor_t) override { Node(mark, "?", nullptr); }
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override { Node(mark, "?", nullptr); }
+  void OnScalar(const YAML::Mark& mark, const std::string& tag, YAML::anchor_t,
+                const std::string& value) override {
+    Node(mark, tag, &value);
+  }
+  void OnSequenceStart(const YAML::Mark& mark, const std::string& tag, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    const auto [path, schema] = Node(mark, tag, nullptr);
+    stack_.push_back({path, schema, false, false, "", 0});
+  }
+  void OnSequenceEnd() override { stack_.pop_back(); }
+  void OnMapStart(const YAML::Mark& mark, const std::string& tag, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {
+    const auto [path, schema] = Node(mark, tag, nullptr);
+    stack_.push_back({path, schema, true, false, "", 0});
+  }
+  void OnMapEnd() override { stack_.pop_back(); }
+
+ private:
+  struct Frame {
+    std::string path;
+    std::string schema;  ///< the path with "[]" for each index
+    bool map;
+    bool value = false;  ///< a map's next node is a value (else a key)
+    std::string key;     ///< the last key read
+    size_t index = 0;    ///< a list's next index
+  };
+
+  [[noreturn]] void Fail(const YAML::Mark& mark, const std::string& key, const std::string& problem) const {
+    throw ScenarioError(file_, mark.line >= 0 ? mark.line + 1 : 0, mark.line >= 0 ? mark.column + 1 : 0, key,
+                        problem);
+  }
+  /// A node at `mark`: checks it and returns its key path and schema path.
+  std::pair<std::string, std::string> Node(const YAML::Mark& mark, const std::string& tag,
+                                           const std::string* scalar) {
+    std::string path, schema;
+    bool key = false;
+    if (!stack_.empty()) {
+      Frame& f = stack_.back();
+      if (!f.map) {
+        path = Index(f.path, f.index++);
+        schema = f.schema + "[]";
+      } else if (!f.value) {
+        key = true;
+        f.key = scalar ? *scalar : "";
+        path = Join(f.path, f.key);
+        schema = "\x01";  // a key that is a map or a list (the reader refuses it): in no documented map
+        f.value = true;
+      } else {
+        path = Join(f.path, f.key);
+        schema = Join(f.schema, f.key);
+        f.value = false;
+      }
+    }
+    // "?": none (a plain scalar, a map or a list); "!": a quoted scalar. Anything else was written out.
+    if (tag != "?" && tag != "!") {
+      Fail(mark, path, "explicit YAML tags are not allowed (got '" + tag + "'); write the value plainly");
+    }
+    if (key && scalar) {
+      const Doc& d = Schema();
+      const std::string& map = stack_.back().schema;
+      if (const auto it = d.keys.find(map); it != d.keys.end() && !d.shared.count(map)) {
+        const std::vector<std::string>& allowed = it->second;
+        if (std::find(allowed.begin(), allowed.end(), *scalar) == allowed.end()) {
+          Fail(mark, path, UnknownKey(*scalar, allowed));
+        }
+      }
+    }
+    return {path, schema};
+  }
+
+  std::string file_;
+  std::vector<Frame> stack_;
+  int documents_ = 0;
+};
+
 }  // namespace
 
 ScenarioError::ScenarioError(std::string file, int line, int column, std::string key,
@@ -1248,8 +1382,18 @@ Scenario LoadScenarioText(const std::string& text, const std::string& source) {
     return ScenarioError(source, e.mark.line >= 0 ? e.mark.line + 1 : 0,
                          e.mark.column >= 0 ? e.mark.column + 1 : 0, "", prefix + e.msg);
   };
+  if (text.size() > kMaxFileBytes) {
+    throw ScenarioError(source, 0, 0, "",
+                        "the scenario is " + std::to_string(text.size()) + " bytes; at most " +
+                            std::to_string(kMaxFileBytes) + " (16 MiB) are read");
+  }
   YAML::Node root;
   try {
+    std::istringstream stream(text);
+    YAML::Parser parser(stream);
+    Screen screen(source);
+    while (parser.HandleNextDocument(screen)) {
+    }
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw yaml_error(e, "not valid YAML: ");
@@ -1272,9 +1416,14 @@ Scenario LoadScenarioText(const std::string& text, const std::string& source) {
 Scenario LoadScenarioFile(const std::string& path) {
   std::ifstream file(path, std::ios::binary);
   if (!file) throw ScenarioError(path, 0, 0, "", "cannot open the file");
-  std::ostringstream text;
-  text << file.rdbuf();
-  return LoadScenarioText(text.str(), path);
+  std::string text(kMaxFileBytes + 1, '\0');  // one byte more than allowed: a longer file is refused unread
+  file.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<size_t>(file.gcount()));
+  if (text.size() > kMaxFileBytes) {
+    throw ScenarioError(path, 0, 0, "", "the file is larger than " + std::to_string(kMaxFileBytes) +
+                                            " bytes (16 MiB), the most a scenario may be");
+  }
+  return LoadScenarioText(text, path);
 }
 
 const char* DefaultScenarioYaml() {
@@ -1341,7 +1490,7 @@ std::string ScenarioSchemaMarkdown() {
       "range are errors, reported before anything runs as `file:line:column: key: problem`. Deprecated keys "
       "still load, with a warning `file:line:column: warning: ...` naming the replacement. Units are SI; "
       "vectors are in the world frame unless the key says otherwise.\n\n",
-      ""};
+      "", {}, {}};
   Of<FillScenario>().Document("", "Top level", 2, d);
   return d.md + "## Deprecated keys\n\n| key | replaced by |\n|---|---|\n" + d.deprecated;
 }

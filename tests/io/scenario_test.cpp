@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -485,6 +486,102 @@ TEST(ScenarioFiles, OversizedAndWrappingValuesAreRejectedWithTheirKey) {
       EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what() << "\n for: " << extra;
     }
   }
+}
+
+// ---- Bounded input: the file itself ---------------------------------------------------------------
+
+TEST(ScenarioBounds, AFileOver16MiBIsRefusedBeforeParsing) {
+  std::string text(std::string(kMinimal) + "description: >-\n");
+  const std::string line = "  " + std::string(1000, 'x') + "\n";
+  while (text.size() <= (16u << 20)) text += line;
+  const auto start = std::chrono::steady_clock::now();
+  const std::string e = LoadError("big.yaml", text);
+  EXPECT_NE(e.find("big.yaml: the file is larger than 16777216 bytes (16 MiB)"), std::string::npos) << e;
+  try {
+    LoadScenarioText(text, "<text>");
+    ADD_FAILURE() << "loaded";
+  } catch (const ScenarioError& x) {
+    EXPECT_NE(std::string(x.what()).find("<text>: the scenario is"), std::string::npos) << x.what();
+    EXPECT_NE(std::string(x.what()).find("at most 16777216 (16 MiB)"), std::string::npos) << x.what();
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+}
+
+TEST(ScenarioBounds, ASecondYamlDocumentIsRefused) {
+  const std::string e = LoadError("two.yaml", std::string(kMinimal) + "---\nname: other\n");
+  EXPECT_NE(e.find("two.yaml:5:"), std::string::npos) << e;
+  EXPECT_NE(e.find("a second YAML document"), std::string::npos) << e;
+  // A leading '---' starts the one document.
+  EXPECT_EQ(LoadError("one.yaml", "---\n" + std::string(kMinimal)), "");
+}
+
+TEST(ScenarioBounds, ControlCharactersInStringsAreRefused) {
+  const std::string nul = LoadError("nul.yaml", std::string("name: \"a\\0b\"\n") + (kMinimal + 14));
+  EXPECT_NE(nul.find("nul.yaml:1:7: name: must not contain control characters, got byte 0x00 at offset 1"),
+            std::string::npos)
+      << nul;
+  const std::string robot = LoadError("robot.yaml", "robots:\n  - {preset: laikago, handle: [1, 0, 0], "
+                                                    "name: \"r\\x07\"}\n");
+  EXPECT_NE(robot.find("robot.yaml:2:48: robots[0].name: must not contain control characters, got byte 0x07"),
+            std::string::npos)
+      << robot;
+  const std::string tab = LoadError("tab.yaml", std::string("name: \"a\\tb\"\n") + (kMinimal + 14));
+  EXPECT_NE(tab.find("tab.yaml:1:7: name: must not contain control characters, got byte 0x09"), std::string::npos)
+      << tab;
+  const std::string kind = LoadError("kind.yaml", std::string(kMinimal) + "terrain: {kind: \"flat\\e\"}\n");
+  EXPECT_NE(kind.find("terrain.kind: must not contain control characters, got byte 0x1b"), std::string::npos) << kind;
+  // A description may hold tabs and line breaks, nothing else.
+  EXPECT_EQ(LoadError("desc.yaml", std::string(kMinimal) + "description: \"a\\tb\\nc\"\n"), "");
+  const std::string desc = LoadError("desc0.yaml", std::string(kMinimal) + "description: \"a\\0\"\n");
+  EXPECT_NE(desc.find("desc0.yaml:5:14: description: must not contain control characters"), std::string::npos)
+      << desc;
+}
+
+TEST(ScenarioBounds, ExplicitYamlTagsAreRefused) {
+  const std::string str = LoadError("str.yaml", std::string(kMinimal) + "duration: !!str 5\n");
+  EXPECT_NE(str.find("str.yaml:5:11: duration: explicit YAML tags are not allowed (got 'tag:yaml.org,2002:str')"),
+            std::string::npos)
+      << str;
+  const std::string num = LoadError("float.yaml", std::string(kMinimal) + "mpc: {horizon: !!int 20}\n");
+  EXPECT_NE(num.find("float.yaml:5:16: mpc.horizon: explicit YAML tags are not allowed"), std::string::npos) << num;
+  const std::string local = LoadError("local.yaml", std::string(kMinimal) + "gravity: !vec [0, 0, -9.81]\n");
+  EXPECT_NE(local.find("local.yaml:5:10: gravity: explicit YAML tags are not allowed (got '!vec')"),
+            std::string::npos)
+      << local;
+  const std::string deep = LoadError("deep.yaml", "robots:\n  - {preset: !!str laikago, handle: [1, 0, 0]}\n");
+  EXPECT_NE(deep.find("deep.yaml:2:14: robots[0].preset: explicit YAML tags"), std::string::npos) << deep;
+}
+
+TEST(ScenarioBounds, AtMost16Robots) {
+  std::string text = "robots:\n";
+  for (int i = 0; i < 17; ++i) text += "  - {preset: laikago, handle: [" + std::to_string(i) + ", 0, 0]}\n";
+  const std::string e = LoadError("many.yaml", text);
+  EXPECT_NE(e.find("many.yaml:2:3: robots: at most 16 robots, got 17"), std::string::npos) << e;
+}
+
+// Seconds LoadScenarioText takes to refuse `text`.
+double SecondsToRefuse(const std::string& text) {
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    LoadScenarioText(text, "<text>");
+    ADD_FAILURE() << "loaded";
+  } catch (const ScenarioError&) {
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+TEST(ScenarioBounds, AHugeListUnderAnUnknownKeyFailsAtTheKeyQuickly) {
+  std::string text = std::string(kMinimal) + "junk:\n";
+  while (text.size() < (5u << 20)) text += "  - [1.5, 2.5, 3.5]\n";
+  const std::string e = LoadError("junk.yaml", text);
+  EXPECT_NE(e.find("junk.yaml:5:1: junk: unknown key"), std::string::npos) << e.substr(0, 300);
+  EXPECT_LT(SecondsToRefuse(text), 0.2);  // building the tree takes seconds and half a gigabyte
+  // Nested too: the keys of every map of the schema are checked before the tree is built.
+  std::string nested = std::string(kMinimal) + "mpc:\n  horizon: 10\n  junk:\n";
+  while (nested.size() < (5u << 20)) nested += "    - [1.5, 2.5, 3.5]\n";
+  const std::string n = LoadError("nested_junk.yaml", nested);
+  EXPECT_NE(n.find("nested_junk.yaml:7:3: mpc.junk: unknown key"), std::string::npos) << n.substr(0, 300);
+  EXPECT_LT(SecondsToRefuse(nested), 0.2);
 }
 
 }  // namespace
