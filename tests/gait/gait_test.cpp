@@ -448,6 +448,7 @@ TEST(GaitSchedule, SampleDoesNotShrinkALargeEnoughOutput) {
 }
 
 TEST(GaitSchedule, QueriesDoNotAllocate) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   GaitSchedule schedule(Gait::Trot(), 0.2);
   schedule.ChangeGait(1.3, Gait::Stand());
   schedule.ChangeGait(2.1, Gait::Crawl());
@@ -756,6 +757,7 @@ TEST(GaitSchedule, DropSegmentsBeforeLeavesEveryQueryAtOrAfterTheTimeUnchanged) 
 }
 
 TEST(GaitSchedule, ChangeGaitAndDropSegmentsBeforeDoNotAllocateAfterReserve) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   GaitSchedule schedule(Gait::Trot(), 0.2);
   constexpr std::size_t kCapacity = 4;
   schedule.Reserve(kCapacity);

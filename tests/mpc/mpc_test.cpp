@@ -333,6 +333,7 @@ TEST(Mpc, RiccatiAndSparseKktAgreeOnQpsFromSqpIterations) {
 }
 
 TEST(Mpc, StepAllocatesNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   Loop l = StandingTeam(2, Gait::Trot());
   Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}});
   TeamState x = l.x;

@@ -403,6 +403,7 @@ TEST(Robustness, ReinitializationCanBeDisabledAndThresholdsAreValidated) {
 // Allocation-free after warm-up, on every new path.
 
 TEST(Robustness, NewPathsAllocateNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   Team t;
   Mpc mpc(t.team, Terrain{}, t.Gaits(Gait::Trot()), {{0.0, kWalk}});
   TeamState x = t.x;

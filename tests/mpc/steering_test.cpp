@@ -146,6 +146,7 @@ TEST(Steering, SetTerrainRejectsAnInvalidTerrain) {
 }
 
 TEST(Steering, CommandsAndGaitChangesAllocateNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   Team t;
   Mpc mpc(t.team, Terrain{}, t.Gaits(Gait::Trot()), {});
   TeamState x = t.x;
@@ -173,6 +174,7 @@ TEST(Steering, CommandsAndGaitChangesAllocateNothingAfterWarmUp) {
 }
 
 TEST(Steering, StepAfterSetTerrainAllocatesNothing) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   Team t;
   Mpc mpc(t.team, Terrain{}, t.Gaits(Gait::Trot()), {});
   TeamState x = t.x;

@@ -18,6 +18,7 @@ namespace {
 using caravan::testing::CountAllocations;
 
 TEST(RiccatiAllocationTest, CounterSeesAllocations) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   // The counter can fail: it sees a vector's allocation and Eigen's.
   EXPECT_GE(CountAllocations([] { std::vector<double> v(100, 1.0); }), 1);
   EXPECT_GE(CountAllocations([] {
@@ -38,6 +39,7 @@ struct Case {
 };
 
 TEST(RiccatiAllocationTest, RiccatiSolveAllocatesNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   OcpQpDims varying;
   varying.nx = {3, 5, 2, 6, 6, 4, 1, 7, 3};
   varying.nu = {2, 0, 4, 3, 0, 5, 2, 1};

@@ -71,6 +71,7 @@ TEST(ClosedLoop, RunsAtIndependentMpcAndPlantRates) {
 }
 
 TEST(ClosedLoop, AllocatesNothingPerStepOnceWarm) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   ClosedLoop loop(TwoLaikagos());
   CountFrom counter(0.2);
   const RunSummary s = loop.Run(&counter);

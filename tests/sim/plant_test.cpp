@@ -292,6 +292,7 @@ TEST(SwingSpline, StartsAndEndsAtItsPointsWithTheClearanceAtTheApex) {
 }
 
 TEST(Plant, StepAndChecksDoNotAllocate) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   const TeamDescription team = TwoRobotTeam();
   Terrain terrain;
   terrain.ditches.push_back(Ditch{1.0, 0.0, -5.0, 0.2});

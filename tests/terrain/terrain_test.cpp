@@ -265,6 +265,7 @@ TEST(HeightFieldTerrain, HoldsBorderValueOutsideGrid) {
 }
 
 TEST(Terrain, EvaluateDoesNotAllocate) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   std::mt19937 rng(9);
   const auto maps = AllKinds(rng);
   TerrainPoint point;

@@ -6,6 +6,25 @@
 #include <cstdlib>
 #include <new>
 
+// AddressSanitizer replaces malloc and operator new itself: under it, nothing here is defined and the
+// tests that count allocations skip (CARAVAN_REQUIRE_ALLOCATION_COUNTING).
+#if defined(__SANITIZE_ADDRESS__)
+#define CARAVAN_COUNTING_ALLOCATOR 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CARAVAN_COUNTING_ALLOCATOR 0
+#endif
+#endif
+#ifndef CARAVAN_COUNTING_ALLOCATOR
+#define CARAVAN_COUNTING_ALLOCATOR 1
+#endif
+
+/// First in a test that counts allocations: skips it where they cannot be counted.
+#define CARAVAN_REQUIRE_ALLOCATION_COUNTING()                                                  \
+  do {                                                                                         \
+    if (!CARAVAN_COUNTING_ALLOCATOR) GTEST_SKIP() << "allocations are not counted under AddressSanitizer"; \
+  } while (0)
+
 namespace caravan::testing {
 inline std::atomic<long> g_allocations{0};
 
@@ -31,6 +50,7 @@ long CountAllocations(F&& f) {
 }
 }  // namespace caravan::testing
 
+#if CARAVAN_COUNTING_ALLOCATOR
 namespace {
 inline void Count() { caravan::testing::g_allocations.fetch_add(1, std::memory_order_relaxed); }
 }  // namespace
@@ -93,4 +113,4 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
 }
 }
 #endif
-
+#endif  // CARAVAN_COUNTING_ALLOCATOR
