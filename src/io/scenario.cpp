@@ -585,8 +585,8 @@ void FillPenalty(Table<PenaltyFamilies>& t) {
   }
   for (auto [name, member] : {std::pair{"K", &PenaltySettings::K}, std::pair{"eps", &PenaltySettings::eps}}) {
     t.Custom(name, kPositive.type, "", std::string(name) + " of every family",
-             [member](const At& a, PenaltyFamilies& p) {
-               for (PenaltySettings& s : p.family) s.*member = kPositive.read(a);
+             [m = member](const At& a, PenaltyFamilies& p) {  // clang 14 cannot capture a binding
+               for (PenaltySettings& s : p.family) s.*m = kPositive.read(a);
              })
         .Deprecated("<family>." + std::string(name));
   }
