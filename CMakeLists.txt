@@ -16,6 +16,7 @@ option(CARAVAN_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(CARAVAN_WERROR "Treat warnings as errors" OFF)
 # Tuning for the build machine gives the benchmark numbers in the README; switch it off for packages.
 option(CARAVAN_NATIVE "Compile with -march=native" ON)
+option(CARAVAN_FUZZ "Build the libFuzzer target fuzz/scenario_fuzz (clang only; see scripts/fuzz)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -90,6 +91,9 @@ if(CARAVAN_BUILD_TESTS)
 endif()
 if(CARAVAN_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(CARAVAN_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 include(CMakePackageConfigHelpers)
