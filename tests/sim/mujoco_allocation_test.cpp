@@ -11,6 +11,7 @@ namespace caravan {
 namespace {
 
 TEST(MujocoPlantAllocation, StepsAllocateNothingAfterSetup) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   SimulationConfig c;
   c.plant_model = "mujoco";
   c.presets = {"laikago", "laikago"};
