@@ -350,10 +350,13 @@ void MujocoPlant::ApplyInputs(const TeamInput& u) {
       } else if (ft.contact) {
         // A stance foot that lost the ground: a force has nothing to push on, so hold the foot where it
         // landed (pressed slightly down) until it touches again, instead of letting the leg fling.
+        if (const double lost = ui.f_W[Z(f)].norm(); std::isfinite(lost)) swing_impulse_ += lost * h_;
         const Vec3 p_des = ft.p_W - 0.01 * Vec3::UnitZ();
         F = fb_.swing_kp * (p_des - feet_W_[Z(i - 1)][Z(f)]) - fb_.swing_kd * v_foot;
         gravity_comp = true;
       } else {
+        // A planned force on a foot in swing is not applied: counted, as the srbd plant does.
+        if (const double lost = ui.f_W[Z(f)].norm(); std::isfinite(lost)) swing_impulse_ += lost * h_;
         const Vec3 target = ft.has_target && ft.target_p_W.allFinite() ? ft.target_p_W : HipOnTerrain(i, f);
         const double span = ft.touchdown_time - ft.liftoff_time;
         const auto at = [&](double time_s) {
