@@ -274,6 +274,11 @@ int Run(const std::string& scenario_path, const std::string& out_dir, bool overw
   if (summary.failure) std::printf("failure: %s\n", caravan::Describe(*summary.failure).c_str());
   std::printf("payload: max horizontal error %.3f m, max displacement %.3f m\n", summary.position_error_max,
               summary.payload_max_displacement);
+  if (summary.mpc_steps > 0) {
+    std::printf("plans: %ld of %ld over a tolerance (mpc.sqp.tolerance), %ld with a cost above %.0fx the median\n",
+                summary.plan_over_tolerance_steps, summary.mpc_steps, summary.plan_cost_outlier_steps,
+                caravan::RunSummary::kCostOutlierFactor);
+  }
   std::printf("run folder: %s\n", dir.c_str());
   const std::string replay_error = caravan::WriteReplay(dir);
   if (replay_error.empty()) {

@@ -159,6 +159,8 @@ std::vector<std::string> MpcColumns(const SimulationConfig& config) {
   for (int k = kFirstReleaseConstraintKinds; k < kNumConstraintKinds; ++k) {
     cols.push_back(std::string("viol.") + ToString(static_cast<ConstraintKind>(k)));
   }
+  cols.emplace_back("extra_iterations");
+  cols.emplace_back("over_tolerance");  // the first constraint kind over its tolerance, empty when none
   return cols;
 }
 
@@ -223,6 +225,23 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
   Json& status = j["status_counts"] = Json::object();
   for (int k = 0; k < kNumSqpStatuses; ++k) status[ToString(static_cast<SqpStatus>(k))] = s.status_counts[Z(k)];
   j["used_previous_plan"] = s.used_previous_plan;
+  {
+    Json viol = Json::object();
+    for (int k = 0; k < kNumConstraintKinds; ++k) viol[ToString(static_cast<ConstraintKind>(k))] = s.plan_violation_max[Z(k)];
+    Json tol = Json::object();
+    for (int k = 0; k < kNumConstraintKinds; ++k) {
+      tol[ToString(static_cast<ConstraintKind>(k))] = scenario.config.mpc.sqp.tolerance.value[Z(k)];
+    }
+    const double steps = static_cast<double>(std::max<long>(s.mpc_steps, 1));
+    j["plan"] = Json{{"max_violation", viol},
+                     {"tolerance", tol},
+                     {"over_tolerance_steps", s.plan_over_tolerance_steps},
+                     {"over_tolerance_fraction", static_cast<double>(s.plan_over_tolerance_steps) / steps},
+                     {"cost_median", s.plan_cost_median},
+                     {"cost_max", s.plan_cost_max},
+                     {"cost_outlier_factor", RunSummary::kCostOutlierFactor},
+                     {"cost_outlier_steps", s.plan_cost_outlier_steps}};
+  }
   j["plant"] = s.plant;
   if (s.full_body) {
     // The full-body plant: torque saturation per joint group, slip, grasp wrench, touchdowns.
@@ -421,6 +440,8 @@ void RunWriter::OnMpcStep(const MpcStepView& view) {
     }
   }
   for (int k = kFirstReleaseConstraintKinds; k < kNumConstraintKinds; ++k) Put(s.max_violation[Z(k)]);
+  Put(static_cast<double>(s.extra_iterations));
+  PutText(s.over_tolerance == ConstraintKind::kCount ? "" : ToString(s.over_tolerance));
   EndRow(mpc_, mpc_path_, mpc_written_, mpc_failed_);
 }
 

@@ -607,6 +607,28 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
           "hand_torque_limit (not in the paper)");
 }
 
+void FillTolerances(Table<ConstraintTolerances>& t) {
+  t.note =
+      "The largest violation of each constraint kind that a plan may have and still count as a success, in "
+      "the kind's unit; a plan beyond one is reported as `over_tolerance` in mpc.csv, after up to "
+      "`max_extra_iterations` further iterations tried to bring it back.";
+  const char* what[] = {"(1c) dynamics defect per interval, largest entry (m, rad, m/s, rad/s)",
+                        "(6) touchdown height, metres",
+                        "(7) stance foot motion, metres",
+                        "(8a) leg reach, metres",
+                        "(8b) arm reach, metres",
+                        "(9) pulling force, newtons",
+                        "(10) friction cone, newtons",
+                        "(11) ditch, metres",
+                        "allowed regions, metres",
+                        "actuator limits, newton metres"};
+  static_assert(std::size(what) == kNumConstraintKinds);
+  for (int k = 0; k < kNumConstraintKinds; ++k) {
+    t.Field(ToString(static_cast<ConstraintKind>(k)), kPositive,
+            [k](auto& x) -> auto& { return x.value[static_cast<size_t>(k)]; }, "", what[k]);
+  }
+}
+
 void FillSqp(Table<SqpSettings>& t) {
   t.Field("max_iterations", Int<int>(1, kMaxIterations), AT(max_iterations), "", "per MPC step (1: real-time iteration)");
   t.Field("max_iterations_first", Int<int>(1, kMaxIterations), AT(max_iterations_first), "", "for the first (cold) solve");
@@ -619,6 +641,9 @@ void FillSqp(Table<SqpSettings>& t) {
   t.Field("max_backtracks", Int<int>(0, 100), AT(max_backtracks), "", "line-search steps before giving up");
   t.Field("qp_backend", OneOf({"riccati", "sparse_kkt"}, "back-end"), AT(qp_backend), "", "the QP solver");
   t.Field("rti_line_search", kBool, AT(rti_line_search), "", "line search after the first solve too");
+  t.Field("max_extra_iterations", Int<int>(0, kMaxIterations), AT(max_extra_iterations), "",
+          "further iterations, with the line search, while the plan is over a tolerance (0: none)");
+  t.Map("tolerance", Of<FillTolerances>(), AT(tolerance), "largest violation per constraint kind of a successful plan");
 }
 
 void FillSolveTime(Table<SimulationConfig::SolveTimeModel>& t) {

@@ -299,16 +299,20 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   stats_.time_qp_ms = s.time_qp_ms;
   stats_.time_line_search_ms = s.time_line_search_ms;
   stats_.qp_dense_fallbacks = s.qp_dense_fallbacks;
+  stats_.extra_iterations = s.extra_iterations;
+  stats_.max_violation = s.max_violation;
+  stats_.over_tolerance = s.over_tolerance;
   if (s.status == SqpStatus::kQpFailed || s.status == SqpStatus::kNonFinite) {
     p.it = p.backup;
     stats_.used_previous_plan = true;
+    ocp.Violations(p.it, stats_.max_violation.data());
+    stats_.over_tolerance = p.settings.sqp.tolerance.FirstExceeded(stats_.max_violation);
   }
   p.initialized = true;
   p.stepped = true;
   p.t_prev = time;
 
   // The plan.
-  ocp.Violations(p.it, stats_.max_violation.data());
   plan_.t0 = time;
   plan_.dt = os.dt;
   for (int k = 0; k <= N; ++k) {

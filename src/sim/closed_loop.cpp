@@ -102,6 +102,7 @@ ClosedLoop::ClosedLoop(SimulationConfig config)
   delayed_pending_ = mpc_->plan();
   grasp_errors_.assign(Z(config_.team.num_robots()), 0.0);
   solve_ms_.reserve(Z(static_cast<int>(std::ceil(config_.duration * config_.mpc_rate)) + 8));
+  plan_costs_.reserve(solve_ms_.capacity());
 }
 
 ClosedLoop::~ClosedLoop() = default;
@@ -139,6 +140,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   InitialTeamState(config_, x0, feet0, u0);
   plant_->Reset(x0, feet0);
   solve_ms_.clear();
+  plan_costs_.clear();
 
   const long last_step = std::lround(config_.duration * config_.plant.rate);
   const double mpc_period = 1.0 / config_.mpc_rate;
@@ -179,6 +181,11 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       solve_ms_.push_back(ms);
       ++sum.status_counts[Z(static_cast<int>(stats.status))];
       if (stats.used_previous_plan) ++sum.used_previous_plan;
+      plan_costs_.push_back(stats.cost);
+      if (stats.over_tolerance != ConstraintKind::kCount) ++sum.plan_over_tolerance_steps;
+      for (int c = 0; c < kNumConstraintKinds; ++c) {
+        sum.plan_violation_max[Z(c)] = std::max(sum.plan_violation_max[Z(c)], stats.max_violation[Z(c)]);
+      }
       if (observer) observer->OnMpcStep(MpcStepView{t, plan, stats, ms});
       ++mpc_index;
       next_mpc_time = static_cast<double>(mpc_index) * mpc_period;
@@ -267,6 +274,16 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     double total = 0.0;
     for (double v : sorted) total += v;
     sum.solve_ms_mean = total / static_cast<double>(m);
+  }
+  if (!plan_costs_.empty()) {
+    std::vector<double> sorted = plan_costs_;
+    std::sort(sorted.begin(), sorted.end());
+    const size_t m = sorted.size();
+    sum.plan_cost_median = m % 2 == 1 ? sorted[m / 2] : 0.5 * (sorted[m / 2 - 1] + sorted[m / 2]);
+    sum.plan_cost_max = sorted.back();
+    for (double c : sorted) {
+      if (!(c <= RunSummary::kCostOutlierFactor * sum.plan_cost_median)) ++sum.plan_cost_outlier_steps;
+    }
   }
   return sum;
 }

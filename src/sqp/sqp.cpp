@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "caravan/qp/riccati.hpp"
 #include "caravan/qp/sparse_kkt.hpp"
@@ -10,6 +11,9 @@ namespace caravan {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+// An extra iteration's step is accepted when it cuts the worst excess over the tolerances by this factor.
+constexpr double kFilterDecrease = 0.5;
+
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
@@ -25,8 +29,42 @@ const char* ToString(SqpStatus status) {
     case SqpStatus::kNonFinite: return "non_finite";
     case SqpStatus::kInvalidInput: return "invalid_input";
     case SqpStatus::kInvalidTime: return "invalid_time";
+    case SqpStatus::kOverTolerance: return "over_tolerance";
   }
   return "unknown";
+}
+
+std::array<double, kNumConstraintKinds> ConstraintTolerances::Defaults() {
+  std::array<double, kNumConstraintKinds> t{};
+  auto set = [&t](ConstraintKind k, double v) { t[static_cast<size_t>(k)] = v; };
+  set(ConstraintKind::kDynamics, 1e6);     // not checked by default (see the README)
+  set(ConstraintKind::kTouchdown, 1e-3);   // [m] exact by the feet's roll-out
+  set(ConstraintKind::kStance, 1e-3);      // [m]
+  set(ConstraintKind::kLegReach, 0.01);    // [m] the plant's failure margin
+  set(ConstraintKind::kArmReach, 0.01);    // [m]
+  set(ConstraintKind::kUnilateral, 5.0);   // [N]
+  set(ConstraintKind::kFriction, 5.0);     // [N]
+  set(ConstraintKind::kDitch, 0.01);       // [m]
+  set(ConstraintKind::kRegion, 0.01);      // [m]
+  set(ConstraintKind::kActuator, 1.0);     // [N m]
+  return t;
+}
+
+double ConstraintTolerances::Excess(const std::array<double, kNumConstraintKinds>& v) const {
+  double worst = 0.0;
+  for (int k = 0; k < kNumConstraintKinds; ++k) {
+    const double r = v[static_cast<size_t>(k)] / value[static_cast<size_t>(k)];
+    if (!(r <= worst)) worst = std::isnan(r) ? std::numeric_limits<double>::infinity() : r;
+  }
+  return worst;
+}
+
+ConstraintKind ConstraintTolerances::FirstExceeded(const std::array<double, kNumConstraintKinds>& v) const {
+  for (int k = 0; k < kNumConstraintKinds; ++k) {
+    // Written so that a NaN violation counts as exceeded.
+    if (!(v[static_cast<size_t>(k)] <= value[static_cast<size_t>(k)])) return static_cast<ConstraintKind>(k);
+  }
+  return ConstraintKind::kCount;
 }
 
 std::string SqpSettings::Validate() const {
@@ -38,6 +76,12 @@ std::string SqpSettings::Validate() const {
   if (!(armijo > 0.0 && armijo < 0.5)) return "mpc.sqp.armijo must be in (0, 0.5)";
   if (!(backtrack > 0.0 && backtrack < 1.0)) return "mpc.sqp.backtrack must be in (0, 1)";
   if (max_backtracks < 0) return "mpc.sqp.max_backtracks must be >= 0";
+  if (max_extra_iterations < 0) return "mpc.sqp.max_extra_iterations must be >= 0";
+  for (int k = 0; k < kNumConstraintKinds; ++k) {
+    if (!(tolerance.value[static_cast<size_t>(k)] > 0.0)) {
+      return std::string("mpc.sqp.tolerance.") + ToString(static_cast<ConstraintKind>(k)) + " must be positive";
+    }
+  }
   if (!MakeQpSolver(qp_backend)) return "mpc.sqp.qp_backend must be \"riccati\" or \"sparse_kkt\" (got \"" + qp_backend + "\")";
   return {};
 }
@@ -68,7 +112,12 @@ void SqpSolver::Setup(const OcpProblem& problem, const SqpSettings& settings) {
 SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search) {
   SqpStats stats;
   const int N = problem.horizon();
-  for (int iter = 0; iter < max_iterations; ++iter) {
+  const int budget = max_iterations + settings_.max_extra_iterations;
+  bool checked = false;  // stats.max_violation is that of the current `it`
+  for (int iter = 0; iter < budget; ++iter) {
+    // Past the regular budget only while over tolerance (checked below), and with the line search.
+    const bool extra = iter >= max_iterations;
+    const bool search = line_search || extra;
     const auto t0 = Clock::now();
     const double cost = problem.Linearize(it, qp_);
     const auto t1 = Clock::now();
@@ -87,6 +136,7 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
       stats.qp_dense_fallbacks += riccati->last_dense_fallbacks();
     }
     if (!Succeeded(qs)) {
+      if (extra) break;  // keep the plan of the regular iterations
       stats.status = qs == QpStatus::kNonFinite ? SqpStatus::kNonFinite : SqpStatus::kQpFailed;
       return stats;
     }
@@ -123,29 +173,58 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
       double l1 = 0.0, mx = 0.0;
       problem.Defects(trial_, l1, mx);
       merit = problem.Cost(trial_) + nu_ * l1;
-      if (std::isfinite(merit) && (!line_search || merit <= merit0 + settings_.armijo * alpha * std::min(directional, 0.0))) {
+      if (std::isfinite(merit) && (!search || merit <= merit0 + settings_.armijo * alpha * std::min(directional, 0.0))) {
         accepted = true;
         break;
+      }
+      // An extra iteration is there to restore the tolerances: a step that cuts the worst excess
+      // over them by kFilterDecrease (halves it) is accepted as progress (a filter's feasibility entry) even when the
+      // merit, dominated by the stiff penalties' multipliers in the defect weight, went up.
+      if (extra && std::isfinite(merit)) {
+        problem.Violations(trial_, trial_violation_.data());
+        if (settings_.tolerance.Excess(trial_violation_) <= kFilterDecrease * settings_.tolerance.Excess(stats.max_violation)) {
+          accepted = true;
+          break;
+        }
       }
       alpha *= settings_.backtrack;
     }
     stats.time_line_search_ms += Ms(t2, Clock::now());
     stats.iterations = iter + 1;
     if (!accepted) {
+      if (extra) break;  // the plan of the regular iterations stands, over tolerance
       stats.status = SqpStatus::kLineSearchFailed;
       stats.cost = cost;
       stats.merit = merit0;
+      problem.Violations(it, stats.max_violation.data());
+      stats.over_tolerance = settings_.tolerance.FirstExceeded(stats.max_violation);
       return stats;
     }
     std::swap(it, trial_);
+    checked = false;
+    if (extra) ++stats.extra_iterations;
     stats.alpha = alpha;
     stats.merit = merit;
-    stats.cost = merit;  // refined below
     if (alpha * step_max < settings_.step_tolerance && defect_max < settings_.constraint_tolerance) {
       stats.status = SqpStatus::kConverged;
       break;
     }
     stats.status = SqpStatus::kMaxIterations;
+    // Globalization of the real-time iteration: the Gauss-Newton model cannot see a penalty that is
+    // inactive where it was linearized, so a full step may plan far beyond it. At the end of the
+    // budget the plan's violations are checked; over tolerance, the extra iterations (line search
+    // on) linearize where the penalties are active.
+    if (iter + 1 >= max_iterations) {
+      problem.Violations(it, stats.max_violation.data());
+      checked = true;
+      if (settings_.tolerance.FirstExceeded(stats.max_violation) == ConstraintKind::kCount) break;
+    }
+  }
+  if (!checked) problem.Violations(it, stats.max_violation.data());
+  stats.over_tolerance = settings_.tolerance.FirstExceeded(stats.max_violation);
+  if (stats.over_tolerance != ConstraintKind::kCount &&
+      (stats.status == SqpStatus::kMaxIterations || stats.status == SqpStatus::kConverged)) {
+    stats.status = SqpStatus::kOverTolerance;
   }
   stats.cost = problem.Cost(it);
   return stats;

@@ -154,7 +154,8 @@ TEST(RunWriter, WritesCsvAndJsonThatStandardParsersReadWithTheDocumentedColumns)
   for (const char* c : {"t", "status", "iterations", "cost", "viol.dynamics", "viol.touchdown", "viol.stance",
                         "viol.leg_reach", "viol.arm_reach", "viol.unilateral", "viol.friction", "viol.ditch",
                         "viol.region", "time.derivatives_ms", "time.qp_ms", "time.line_search_ms", "time.total_ms",
-                        "used_previous_plan", "robot1.LF.foothold.x", "robot2.RH.foothold.z"}) {
+                        "used_previous_plan", "robot1.LF.foothold.x", "robot2.RH.foothold.z", "viol.actuator",
+                        "extra_iterations", "over_tolerance"}) {
     EXPECT_NE(std::find(mpc_header.begin(), mpc_header.end(), c), mpc_header.end()) << c;
   }
   EXPECT_EQ(static_cast<long>(mpc.size()) - 1, summary.mpc_steps);
@@ -172,7 +173,10 @@ for name, key in (('trajectory.csv', 'payload.p.x'), ('mpc.csv', 'cost')):
     assert rows and key in rows[0], name
     for r in rows:
         for k, v in r.items():
-            if k != 'status':
+            if k == 'over_tolerance':  # text: the first constraint kind over its tolerance, or empty
+                assert v in ('', 'dynamics', 'touchdown', 'stance', 'leg_reach', 'arm_reach', 'unilateral',
+                             'friction', 'ditch', 'region', 'actuator'), v
+            elif k != 'status':
                 float(v)
 rows = list(csv.DictReader(open(d + '/trajectory.csv', newline='')))
 assert len(rows) == 2001

@@ -57,6 +57,20 @@ std::string Outcome(const RunSummary& s) {
 
 long CountOf(const RunSummary& s, FailureCheck c) { return s.failure_counts[static_cast<size_t>(c)]; }
 
+// Issue 10's target for the plans: at most 1 % of the MPC steps over a tolerance (each reported as
+// such, never as a success).
+void ExpectPlansWithinTolerance(const RunSummary& s, const std::string& name) {
+  ASSERT_GT(s.mpc_steps, 0);
+  EXPECT_LE(static_cast<double>(s.plan_over_tolerance_steps), 0.01 * static_cast<double>(s.mpc_steps))
+      << name << ": " << s.plan_over_tolerance_steps << " of " << s.mpc_steps << " plans over a tolerance";
+  EXPECT_LE(s.status_counts[static_cast<size_t>(SqpStatus::kOverTolerance)], s.plan_over_tolerance_steps) << name;
+  std::printf("%s: %ld of %ld plans over a tolerance; unilateral %.2f N, friction %.2f N at most; %ld plans above "
+              "1000x the median cost\n",
+              name.c_str(), s.plan_over_tolerance_steps, s.mpc_steps,
+              s.plan_violation_max[static_cast<size_t>(ConstraintKind::kUnilateral)],
+              s.plan_violation_max[static_cast<size_t>(ConstraintKind::kFriction)], s.plan_cost_outlier_steps);
+}
+
 TEST(Experiments, PushKeepsThePayloadWithin5cmAndNobodyFallsOrLetsGo) {
   const Scenario s = Shipped("push");
   ASSERT_FALSE(s.config.disturbances.empty());
@@ -68,6 +82,7 @@ TEST(Experiments, PushKeepsThePayloadWithin5cmAndNobodyFallsOrLetsGo) {
   EXPECT_LT(watch.max_payload_displacement_, 0.05);
   EXPECT_EQ(CountOf(sum, FailureCheck::kFallen), 0);
   EXPECT_EQ(CountOf(sum, FailureCheck::kGripLost), 0);
+  ExpectPlansWithinTolerance(sum, "push");
   RecordProperty("max_payload_displacement_m", std::to_string(watch.max_payload_displacement_));
   std::printf("push: max payload displacement %.4f m, outcome %s\n", watch.max_payload_displacement_,
               Outcome(sum).c_str());
@@ -85,6 +100,7 @@ TEST(Experiments, DitchesNoStanceFootInADitchAndThePayloadCrossesTheField) {
   EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << Outcome(sum);
   EXPECT_EQ(CountOf(sum, FailureCheck::kFootInDitch), 0);
   EXPECT_LE(watch.deepest_in_ditch_, 0.0) << "a stance foot was " << watch.deepest_in_ditch_ << " m inside a ditch";
+  ExpectPlansWithinTolerance(sum, "ditches");
   EXPECT_GT(watch.final_payload_.x(), far_edge) << "the payload did not reach the far side (x = " << far_edge << ")";
   std::printf("ditches: payload at x = %.3f (far edge %.3f), closest stance foot %.4f m from a ditch, %s\n",
               watch.final_payload_.x(), far_edge, -watch.deepest_in_ditch_, Outcome(sum).c_str());
@@ -100,6 +116,7 @@ TEST(Experiments, RampTheTeamCarriesThePayloadToTheTopPlateau) {
   EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << Outcome(sum);
   EXPECT_EQ(CountOf(sum, FailureCheck::kFallen), 0);
   EXPECT_EQ(CountOf(sum, FailureCheck::kGripLost), 0);
+  ExpectPlansWithinTolerance(sum, "ramp");
   // On the plateau: the ground under the payload within 5 % of the ramp's full height.
   const double ground = ramp->Height(watch.final_payload_.x(), watch.final_payload_.y());
   EXPECT_GE(ground - ramp->base(), 0.95 * ramp->H()) << "payload ended at x = " << watch.final_payload_.x();
@@ -120,6 +137,7 @@ void ExpectCarriesAtTheCommandedSpeed(const std::string& name) {
   EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << name << ": " << Outcome(sum);
   EXPECT_DOUBLE_EQ(sum.simulated_time, s.config.duration);
   EXPECT_LT(sum.velocity_error_mean, 0.1) << name;
+  ExpectPlansWithinTolerance(sum, name);
   for (int c = 0; c < kNumFailureChecks; ++c) {
     EXPECT_EQ(sum.failure_counts[static_cast<size_t>(c)], 0) << ToString(static_cast<FailureCheck>(c));
   }

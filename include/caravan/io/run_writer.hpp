@@ -21,7 +21,9 @@ namespace caravan {
 std::vector<std::string> TrajectoryColumns(const SimulationConfig& config);
 /// Column names of mpc.csv: t, status, iterations, cost, merit, step_norm, alpha, viol.<kind> per
 /// ConstraintKind, time.{derivatives,qp,line_search,total,wall}_ms, used_previous_plan, then per robot
-/// and foot robot<i>.<foot>.foothold.{t,x,y,z} (nan when no touchdown lies in the horizon).
+/// and foot robot<i>.<foot>.foothold.{t,x,y,z} (nan when no touchdown lies in the horizon); then the
+/// constraint kinds added since the first release (viol.actuator), extra_iterations and over_tolerance
+/// (the first kind over its tolerance, empty when none).
 std::vector<std::string> MpcColumns(const SimulationConfig& config);
 
 /// An output file of the run folder could not be written (disk full, quota, I/O error). The message

@@ -63,7 +63,12 @@ struct MpcStats {
   double merit = 0.0;
   double step_norm = 0.0;
   double line_search_alpha = 1.0;
-  std::array<double, kNumConstraintKinds> max_violation{};  ///< largest violation per kind
+  /// Largest violation per ConstraintKind of the returned plan, in the kind's units ([m], [N], [N m]).
+  std::array<double, kNumConstraintKinds> max_violation{};
+  /// The first kind over its tolerance (SqpSettings::tolerance) in the returned plan, kCount when none;
+  /// then status is kOverTolerance (or a failure status).
+  ConstraintKind over_tolerance = ConstraintKind::kCount;
+  int extra_iterations = 0;  ///< SQP iterations beyond the budget, run because the plan was over tolerance
   double time_derivatives_ms = 0.0;
   double time_qp_ms = 0.0;
   double time_line_search_ms = 0.0;

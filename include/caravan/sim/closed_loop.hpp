@@ -50,6 +50,7 @@ class ClosedLoop {
   MpcPlan delayed_active_;   ///< delay mode: the plan in force
   MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
   std::vector<double> solve_ms_;
+  std::vector<double> plan_costs_;  ///< cost of each MPC step's plan, for the median
   std::vector<double> grasp_errors_;  ///< [robot-1], full-body plant
   std::vector<GaitEvent> gait_events_;  ///< sorted by send time
   size_t next_gait_event_ = 0;

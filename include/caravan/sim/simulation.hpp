@@ -118,7 +118,7 @@ enum class RunOutcome { kCompleted, kFailed, kInterrupted };
 /// "completed", "failed", "interrupted".
 const char* ToString(RunOutcome outcome);
 
-inline constexpr int kNumSqpStatuses = static_cast<int>(SqpStatus::kInvalidTime) + 1;
+inline constexpr int kNumSqpStatuses = static_cast<int>(SqpStatus::kOverTolerance) + 1;
 
 struct RunSummary {
   RunOutcome outcome = RunOutcome::kCompleted;
@@ -151,6 +151,15 @@ struct RunSummary {
   double solve_ms_mean = 0.0;
   std::array<long, kNumSqpStatuses> status_counts{};  ///< by SqpStatus
   long used_previous_plan = 0;
+  /// Plan quality over the MPC steps: the largest violation of each ConstraintKind in any returned
+  /// plan (its units), the steps whose plan was over a tolerance (MpcStats::over_tolerance), and the
+  /// plans' cost: median, max, and the steps above kCostOutlierFactor times the median.
+  std::array<double, kNumConstraintKinds> plan_violation_max{};
+  long plan_over_tolerance_steps = 0;
+  double plan_cost_median = 0.0;
+  double plan_cost_max = 0.0;
+  long plan_cost_outlier_steps = 0;
+  static constexpr double kCostOutlierFactor = 1000.0;
   Vec3 payload_final_position = Vec3::Zero();  ///< [m]
   std::string plant = "srbd";                  ///< Plant::Kind()
   /// The full-body plant's counters at the end (saturation, slip, grasp wrench); unset for srbd.

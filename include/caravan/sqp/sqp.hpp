@@ -13,16 +13,38 @@ namespace caravan {
 
 enum class SqpStatus {
   kConverged,         ///< step and constraint violation below the tolerances
-  kMaxIterations,     ///< iteration limit reached (the normal outcome of real-time iteration)
+  kMaxIterations,     ///< iteration limit reached with the plan within every tolerance (the normal
+                      ///< outcome of real-time iteration)
   kLineSearchFailed,  ///< no step decreased the merit function; the iterate is unchanged
   kQpFailed,          ///< the QP back-end failed even after regularization
   kNonFinite,         ///< a NaN or Inf appeared in the problem data or the step
   kInvalidInput,      ///< the measured state or foot positions were not finite, had the wrong
                       ///< size, or a quaternion was not near unit norm (Mpc::kQuaternionNormTolerance)
   kInvalidTime,       ///< Mpc::Step's time was not finite or earlier than the last accepted step
-  // Keep kInvalidTime last: kNumSqpStatuses (caravan/sim/simulation.hpp) counts up to it.
+  kOverTolerance,     ///< the iterations (extra ones included) ended with some constraint kind
+                      ///< violated beyond its tolerance (SqpSettings::tolerance): the plan is returned
+                      ///< but is not a success; stats say which kind and by how much
+  // Keep kOverTolerance last: kNumSqpStatuses (caravan/sim/simulation.hpp) counts up to it.
 };
 const char* ToString(SqpStatus status);
+/// True for the statuses of a plan that may be used as it is: converged, or the iteration budget
+/// spent with every constraint kind within its tolerance.
+inline bool Succeeded(SqpStatus s) { return s == SqpStatus::kConverged || s == SqpStatus::kMaxIterations; }
+
+/// Largest violation of each constraint kind that a plan may have and still be a success, in the
+/// kind's units (ConstraintKind): [m] for reach, ditches, regions, (6) and (7); [N] for (9) and (10);
+/// [N m] for the actuator limits; for the dynamics defects (1c), the tangent state's units per
+/// shooting interval (m, rad, m/s, rad/s mixed: the largest entry). Infinity disables a kind.
+struct ConstraintTolerances {
+  std::array<double, kNumConstraintKinds> value = Defaults();
+  double& operator[](ConstraintKind kind) { return value[static_cast<size_t>(kind)]; }
+  double operator[](ConstraintKind kind) const { return value[static_cast<size_t>(kind)]; }
+  /// The first kind whose violation in `max_violation` exceeds its tolerance, or kCount when none.
+  ConstraintKind FirstExceeded(const std::array<double, kNumConstraintKinds>& max_violation) const;
+  /// The largest ratio violation / tolerance over the kinds (+inf for a NaN); above 1 is over.
+  double Excess(const std::array<double, kNumConstraintKinds>& max_violation) const;
+  static std::array<double, kNumConstraintKinds> Defaults();
+};
 
 struct SqpSettings {
   int max_iterations = 1;              ///< per MPC step (1 = real-time iteration)
@@ -40,6 +62,15 @@ struct SqpSettings {
   /// crawl), while full steps are corrected by the next step's linearization. The first (cold) solve
   /// always uses the line search.
   bool rti_line_search = false;
+  /// When the iterations above end with the plan over tolerance, up to this many further iterations
+  /// are run, each with a backtracking search that accepts a step decreasing the merit (Armijo) or
+  /// at least halving the worst excess over the tolerances (ConstraintTolerances::Excess): the
+  /// violated penalties are active at their linearization point, so the Gauss-Newton model sees
+  /// them. 0 disables. Counted in SqpStats::extra_iterations; a plan still over tolerance after them
+  /// is kOverTolerance. Measured on the shipped scenarios: 0.15-0.6 extra iterations per step on
+  /// average, most steps none.
+  int max_extra_iterations = 8;
+  ConstraintTolerances tolerance;
   std::string Validate() const;
 };
 
@@ -50,6 +81,11 @@ struct SqpStats {
   double merit = 0.0;
   double step_norm = 0.0;
   double alpha = 1.0;
+  int extra_iterations = 0;  ///< iterations run beyond the budget because the plan was over tolerance
+  /// Largest violation per ConstraintKind at the returned iterate, in the kind's units.
+  std::array<double, kNumConstraintKinds> max_violation{};
+  /// The first kind over its tolerance at the returned iterate (kCount when none).
+  ConstraintKind over_tolerance = ConstraintKind::kCount;
   QpStatus qp_status = QpStatus::kSuccess;
   int qp_dense_fallbacks = 0;  ///< Riccati stages whose A, B left the structural pattern (should be 0)
   double time_derivatives_ms = 0.0;
@@ -66,6 +102,8 @@ class SqpSolver {
   void Setup(const OcpProblem& problem, const SqpSettings& settings);
   /// Runs up to `max_iterations` iterations from `it` (x_0 already set to the measured state).
   /// With `line_search` false every iteration takes the full QP step (classic real-time iteration).
+  /// Then, while the plan is over tolerance, up to max_extra_iterations more with the line search.
+  /// The returned stats hold the plan's violations per kind.
   SqpStats Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search = true);
   /// The QP built at the last linearization (for export and tests).
   const OcpQp& qp() const { return qp_; }
@@ -78,6 +116,7 @@ class SqpSolver {
   OcpQp qp_;
   OcpQpSolution step_;
   OcpIterate trial_;
+  std::array<double, kNumConstraintKinds> trial_violation_{};
   std::unique_ptr<OcpQpSolver> qp_solver_;
   double nu_ = 0.0;
 };
