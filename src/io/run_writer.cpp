@@ -255,12 +255,16 @@ std::string DefaultRunDirectory(const std::string& scenario_name, const std::str
   return dir;
 }
 
-RunWriter::RunWriter(std::string run_dir, const Scenario& scenario, long flush_every)
-    : run_dir_(std::move(run_dir)), scenario_(scenario), flush_every_(std::max<long>(flush_every, 1)) {
+RunWriter::RunWriter(std::string run_dir, const Scenario& scenario, long flush_every, bool write_rows)
+    : run_dir_(std::move(run_dir)),
+      scenario_(scenario),
+      flush_every_(std::max<long>(flush_every, 1)),
+      write_rows_(write_rows) {
   const fs::path dir(run_dir_);
   WriteTextFile(dir / "config.json", ScenarioToJson(scenario_));
   // First, so that a folder whose run is killed says it was not finished.
   WriteTextFile(dir / "summary.json", RunningSummaryToJson(scenario_));
+  if (!write_rows_) return;  // OnPlantStep and OnMpcStep see no files and write nothing
   const auto traj_cols = TrajectoryColumns(scenario_.config);
   const auto mpc_cols = MpcColumns(scenario_.config);
   trajectory_path_ = (dir / "trajectory.csv").string();
@@ -447,8 +451,8 @@ void RunWriter::Finish(const RunSummary& summary) {
     *o.file = nullptr;
   }
   RunFiles files;
-  files.trajectory_rows = trajectory_flushed_;
-  files.mpc_rows = mpc_flushed_;
+  files.trajectory_rows = write_rows_ ? trajectory_flushed_ : -1;
+  files.mpc_rows = write_rows_ ? mpc_flushed_ : -1;
   files.io_error = error_;
   WriteTextFile(fs::path(run_dir_) / "summary.json", SummaryToJson(scenario_, summary, files));
 }

@@ -69,8 +69,10 @@ std::string DefaultRunDirectory(const std::string& scenario_name, const std::str
 class RunWriter : public RunObserver {
  public:
   /// `run_dir` must exist; writes config.json, a "running" summary.json (atomically) and the CSV
-  /// headers. Throws RunWriteError naming the file when one cannot be written.
-  RunWriter(std::string run_dir, const Scenario& scenario, long flush_every = 500);
+  /// headers. Throws RunWriteError naming the file when one cannot be written. With `write_rows`
+  /// false (`caravan run --summary-only`) there are no CSVs: only config.json and summary.json, whose
+  /// "rows" are then not stated.
+  RunWriter(std::string run_dir, const Scenario& scenario, long flush_every = 500, bool write_rows = true);
   ~RunWriter() override;
   RunWriter(const RunWriter&) = delete;
   RunWriter& operator=(const RunWriter&) = delete;
@@ -104,6 +106,7 @@ class RunWriter : public RunObserver {
   std::string run_dir_;
   Scenario scenario_;
   long flush_every_;
+  bool write_rows_;
   long rows_ = 0;
   std::FILE* trajectory_ = nullptr;
   std::FILE* mpc_ = nullptr;
