@@ -12,8 +12,10 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/scenarios/ DESTINATION ${CMAKE_INSTALL_D
 # The CLI tests (tests/io/cli_test.cpp) run this binary: build it with them. The test target is
 # defined later (tests/ is added after apps/), hence the deferred call.
 function(caravan_cli_test_depends)
-  if(TARGET io_cli_test)
-    add_dependencies(io_cli_test caravan_cli)
-  endif()
+  foreach(test io_cli_test io_sweep_cli_test)
+    if(TARGET ${test})
+      add_dependencies(${test} caravan_cli)
+    endif()
+  endforeach()
 endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL caravan_cli_test_depends)

@@ -3,6 +3,8 @@
 //   caravan run [SCENARIO.yaml | config.json] [--out DIR [--overwrite]]   closed-loop run into a run folder
 //   caravan replay RUN_DIR [--partial]                       (re)writes the run's HTML replay
 //   caravan schema                                           prints the scenario reference (docs/scenario.md)
+//   caravan sweep [SCENARIO] --out DIR | --emit DIR [params]  randomized push trials (local, or tasks to run elsewhere)
+//   caravan sweep --collect DIR                              trials.csv and survival plots of a sweep folder
 //
 // Exit codes: 0 completed, 1 failed run (or replay error), 2 bad input (nothing written; also a
 // non-empty --out without --overwrite, and a run folder `replay` refuses as unfinished), 3 a write
@@ -16,12 +18,16 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
+#include <thread>
 
 #include "caravan/io/replay.hpp"
 #include "caravan/io/run_writer.hpp"
 #include "caravan/io/scenario.hpp"
+#include "caravan/io/sweep.hpp"
 #include "caravan/sim/closed_loop.hpp"
 #include "caravan/sim/mujoco_model.hpp"
 
@@ -217,7 +223,7 @@ int Model(const std::string& scenario_path, const std::string& out) {
 }
 
 int Run(const std::string& scenario_path, const std::string& out_dir, bool overwrite, long export_qp_step,
-        const std::string& plant) {
+        const std::string& plant, bool summary_only) {
   // Everything is loaded and checked before the run folder exists.
   auto loaded = LoadForCli(scenario_path, plant);
   if (!loaded) return kExitBadInput;
@@ -240,7 +246,7 @@ int Run(const std::string& scenario_path, const std::string& out_dir, bool overw
   caravan::RunSummary summary;
   std::string write_error;
   try {
-    caravan::RunWriter writer(dir, scenario);
+    caravan::RunWriter writer(dir, scenario, 500, !summary_only);
     std::cerr << "caravan: running " << scenario.name << " (" << scenario.source << ") for " << scenario.config.duration
               << " s into " << dir << "\n";
     CliObserver observer(writer, scenario.config.duration);
@@ -275,8 +281,10 @@ int Run(const std::string& scenario_path, const std::string& out_dir, bool overw
   std::printf("payload: max horizontal error %.3f m, max displacement %.3f m\n", summary.position_error_max,
               summary.payload_max_displacement);
   std::printf("run folder: %s\n", dir.c_str());
-  const std::string replay_error = caravan::WriteReplay(dir);
-  if (replay_error.empty()) {
+  const std::string replay_error = summary_only ? "" : caravan::WriteReplay(dir);
+  if (summary_only) {
+    // No trajectory to replay.
+  } else if (replay_error.empty()) {
     std::printf("replay: %s\n", (fs::path(dir) / "replay.html").string().c_str());
   } else {
     std::fprintf(stderr, "caravan: replay not written: %s\n", replay_error.c_str());
@@ -313,6 +321,151 @@ int Replay(const std::string& run_dir, bool partial) {
   return kExitCompleted;
 }
 
+
+// Ctrl-C during a sweep: 1 stops starting trials, 2 (a second Ctrl-C, or SIGTERM) also interrupts the
+// running ones, which then write their summaries. The table of what finished is written either way.
+volatile std::sig_atomic_t g_sweep_stop = 0;
+
+extern "C" void OnSweepSignal(int sig) {
+  if (sig == SIGTERM || g_sweep_stop >= 1) {
+    g_sweep_stop = 2;
+  } else {
+    g_sweep_stop = 1;
+  }
+}
+
+std::string SelfPath() {
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("caravan") : self.string();
+}
+
+// Progress of a local sweep: a bar on a terminal, a plain line every tenth of the trials otherwise.
+class SweepProgressPrinter {
+ public:
+  SweepProgressPrinter() : tty_(isatty(STDERR_FILENO) == 1), start_(Clock::now()) {}
+  void operator()(long finished, long total, long running) {
+    const auto now = Clock::now();
+    const double wall = std::chrono::duration<double>(now - start_).count();
+    if (tty_) {
+      if (now - last_draw_ < std::chrono::milliseconds(200) && finished < total) return;
+      last_draw_ = now;
+      constexpr int kWidth = 30;
+      const int filled = total > 0 ? static_cast<int>(kWidth * finished / total) : kWidth;
+      char bar[kWidth + 1];
+      for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '#' : '.';
+      bar[kWidth] = '\0';
+      const double eta = finished > 0 ? wall / static_cast<double>(finished) * static_cast<double>(total - finished) : 0.0;
+      std::fprintf(stderr, "\r[%s] %ld/%ld trials, %ld running, %.0f s elapsed, about %.0f s left%s   ", bar, finished,
+                   total, running, wall, eta, g_sweep_stop ? " (stopping)" : "");
+      std::fflush(stderr);
+      drawn_ = true;
+    } else if (finished > 0 && finished != last_finished_ && (finished == total || finished >= next_line_)) {
+      std::fprintf(stderr, "caravan: sweep: %ld of %ld trials finished (%.0f s)\n", finished, total, wall);
+      next_line_ = finished + std::max<long>(1, total / 10);
+    }
+    last_finished_ = finished;
+  }
+  void Done() {
+    if (drawn_) std::fputc('\n', stderr);
+  }
+
+ private:
+  bool tty_;
+  Clock::time_point start_;
+  Clock::time_point last_draw_{};
+  bool drawn_ = false;
+  long last_finished_ = -1;
+  long next_line_ = 0;
+};
+
+// Collects `dir` into trials.csv and the SVGs and prints the summary. Exit code: 0 every trial
+// finished, 1 some did not (named), 3 an output could not be written.
+int CollectAndReport(const std::string& dir, bool interrupted) {
+  std::string error;
+  const auto table = caravan::CollectSweep(dir, &error);
+  if (!table) {
+    std::cerr << "caravan: " << error << "\n";
+    return kExitBadInput;
+  }
+  if (const std::string e = caravan::WriteSweepOutputs(dir, *table); !e.empty()) {
+    std::cerr << "caravan: " << e << "\n";
+    return kExitWriteError;
+  }
+  std::fputs(caravan::SweepSummaryText(*table).c_str(), stdout);
+  std::printf("table: %s\n", (fs::path(dir) / "trials.csv").string().c_str());
+  for (const std::string& p : caravan::VariedParameters(table->spec)) {
+    std::printf("plot: %s\n", (fs::path(dir) / ("survival_" + p + ".svg")).string().c_str());
+  }
+  std::fflush(stdout);
+  long unfinished = 0;
+  for (const caravan::SweepResult& r : table->rows) {
+    if (r.Finished()) continue;
+    if (++unfinished <= 20) {
+      char name[24];
+      std::snprintf(name, sizeof name, "%04ld", r.trial.index);
+      std::fprintf(stderr, "caravan: trial %ld: %s (see %s)\n", r.trial.index, r.outcome.c_str(),
+                   (fs::path(dir) / "trials" / name / "log.txt").string().c_str());
+    }
+  }
+  if (unfinished > 20) std::fprintf(stderr, "caravan: ... and %ld more trials not finished\n", unfinished - 20);
+  if (interrupted) return kExitInterrupted;
+  return unfinished > 0 ? kExitFailed : kExitCompleted;
+}
+
+int Sweep(const std::string& scenario_path, const std::string& out_dir, const std::string& emit_dir,
+          const std::string& collect_dir, const caravan::SweepArgs& args, long jobs, std::string caravan_path) {
+  if (!collect_dir.empty()) {
+    if (!fs::is_directory(collect_dir)) {
+      std::cerr << "caravan: " << collect_dir << " is not a sweep folder\n";
+      return kExitBadInput;
+    }
+    return CollectAndReport(collect_dir, false);
+  }
+  // Everything is checked before the sweep folder exists.
+  auto loaded = LoadForCli(scenario_path, "");
+  if (!loaded) return kExitBadInput;
+  std::string yaml = caravan::DefaultScenarioYaml();
+  if (!scenario_path.empty()) {
+    std::ifstream in(scenario_path, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    yaml = text.str();
+  }
+  caravan::SweepSpec spec;
+  if (const std::string e = caravan::ResolveSweepSpec(args, *loaded, &spec); !e.empty()) {
+    std::cerr << "caravan: sweep: " << e << "\n";
+    return kExitBadInput;
+  }
+  if (jobs < 1) {
+    std::cerr << "caravan: sweep: --jobs: " << jobs << ": must be at least 1\n";
+    return kExitBadInput;
+  }
+  if (caravan_path.empty()) caravan_path = SelfPath();
+  const std::string dir = emit_dir.empty() ? out_dir : emit_dir;
+  if (const std::string e = caravan::EmitSweep(dir, yaml, *loaded, spec, caravan_path); !e.empty()) {
+    std::cerr << "caravan: sweep: " << e << "\n";
+    return kExitBadInput;
+  }
+  if (!emit_dir.empty()) {
+    std::printf("sweep: %ld trials of %s written to %s\n", spec.trials, loaded->name.c_str(), dir.c_str());
+    std::printf("run them with:  cd %s && parallel < tasks.txt   (or sbatch slurm.sh)\n", dir.c_str());
+    std::printf("then:           caravan sweep --collect %s\n", dir.c_str());
+    return kExitCompleted;
+  }
+  std::cerr << "caravan: sweep: " << spec.trials << " trials of " << loaded->name << " into " << dir << ", " << jobs
+            << " at a time\n";
+  std::signal(SIGINT, OnSweepSignal);
+  std::signal(SIGTERM, OnSweepSignal);
+  SweepProgressPrinter printer;
+  caravan::RunSweepTasks(dir, static_cast<int>(jobs), &g_sweep_stop,
+                         [&printer](long finished, long total, long running) { printer(finished, total, running); });
+  printer.Done();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (g_sweep_stop) std::cerr << "caravan: sweep interrupted; writing the table of the trials that finished\n";
+  return CollectAndReport(dir, g_sweep_stop != 0);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -338,6 +491,9 @@ int main(int argc, char** argv) {
   std::string plant;
   run->add_option("--plant", plant, "Run on this plant instead of the scenario's (srbd | mujoco)")
       ->check(CLI::IsMember({"srbd", "mujoco"}));
+  bool summary_only = false;
+  run->add_flag("--summary-only", summary_only,
+                "Write only config.json and summary.json: no trajectory.csv, mpc.csv or replay (for sweeps)");
   CLI::App* model = app.add_subcommand("model", "Write the scenario's team as a MuJoCo model (MJCF) for MuJoCo's viewer");
   std::string model_out = "team.xml";
   model->add_option("scenario", scenario_path, "Scenario YAML; without it the built-in default");
@@ -348,6 +504,44 @@ int main(int argc, char** argv) {
   replay->add_flag("--partial", partial,
                    "Replay a folder whose run did not finish (summary.json missing, 'running' or 'io_error', "
                    "or rows missing) instead of refusing it");
+  CLI::App* sweep = app.add_subcommand(
+      "sweep", "Randomized robustness trials of a scenario: random pushes (and plant mass and friction errors), "
+               "run in parallel processes, tabulated in trials.csv with survival plots");
+  std::string sweep_out, sweep_emit, sweep_collect, caravan_path;
+  caravan::SweepArgs sweep_args;
+  long jobs = std::max(1u, std::thread::hardware_concurrency());
+  sweep->add_option("scenario", scenario_path, "Scenario YAML; without it the built-in default (the push)");
+  auto* sweep_out_opt = sweep->add_option("--out,-o", sweep_out, "Run the trials here and write the sweep folder");
+  auto* sweep_emit_opt = sweep->add_option("--emit", sweep_emit,
+                                           "Only write the trials' scenarios, tasks.txt and slurm.sh into this folder");
+  auto* sweep_collect_opt =
+      sweep->add_option("--collect", sweep_collect, "Tabulate a sweep folder whose trials ran elsewhere");
+  sweep_out_opt->excludes(sweep_emit_opt)->excludes(sweep_collect_opt);
+  sweep_emit_opt->excludes(sweep_collect_opt);
+  sweep->add_option("--trials,-n", sweep_args.trials, "Number of trials (default 64)");
+  sweep->add_option("--seed", sweep_args.seed, "Seed; trial i's parameters depend only on (seed, i) (default 1)");
+  sweep->add_option("--jobs,-j", jobs, "Trials run at once (default: the cores)");
+  sweep->add_option("--push-magnitude", sweep_args.push_magnitude, "LO:HI or V, newtons (default 0:400)");
+  sweep->add_option("--push-direction", sweep_args.push_direction,
+                    "LO:HI or V, degrees in the horizontal plane from +x towards +y (default 0:360)");
+  sweep->add_option("--push-start", sweep_args.push_start,
+                    "LO:HI or V, seconds (default: one gait period of robot 1 from the scenario's first "
+                    "disturbance, else from 40 % of the duration)");
+  sweep->add_option("--push-duration", sweep_args.push_duration,
+                    "LO:HI or V, seconds (default: the scenario's first disturbance's, else 0.8)");
+  sweep->add_option("--push-body", sweep_args.push_body,
+                    "Bodies to push, chosen uniformly: payload,robot1,... (default: every robot)");
+  sweep->add_option("--mass-error", sweep_args.mass_error,
+                    "LO:HI or V: the plant's payload mass is (1 + this) x payload.mass, the controller keeps "
+                    "payload.mass (default: the scenario's, fixed; e.g. -0.5:1.0)");
+  sweep->add_option("--friction", sweep_args.friction,
+                    "LO:HI or V: the plant's ground friction plant.mu; the controller keeps mpc.mu (default: the "
+                    "scenario's, fixed; e.g. 0.3:1.0)");
+  sweep->add_option("--caravan", caravan_path,
+                    "The caravan program tasks.txt runs (default: this one, by its absolute path)");
+  sweep->footer("Exit codes: 0 every trial ran (survived or not), 1 some trials did not finish (named on stderr), "
+                "2 bad input (nothing is written), 3 an output could not be written, 130 interrupted (the table "
+                "of the finished trials is still written).");
   CLI::App* schema =
       app.add_subcommand("schema", "Print the scenario file reference (docs/scenario.md) in Markdown");
   try {
@@ -360,7 +554,18 @@ int main(int argc, char** argv) {
     app.exit(e);
     return kExitBadInput;
   }
-  if (run->parsed()) return Run(scenario_path, out_dir, overwrite, export_qp_step, plant);
+  if (run->parsed()) return Run(scenario_path, out_dir, overwrite, export_qp_step, plant, summary_only);
+  if (sweep->parsed()) {
+    if (sweep_out.empty() && sweep_emit.empty() && sweep_collect.empty()) {
+      std::cerr << "caravan: sweep: give --out DIR (run here), --emit DIR (write the tasks) or --collect DIR\n";
+      return kExitBadInput;
+    }
+    if (!sweep_collect.empty() && !scenario_path.empty()) {
+      std::cerr << "caravan: sweep: --collect reads the scenario from the sweep folder; give no SCENARIO\n";
+      return kExitBadInput;
+    }
+    return Sweep(scenario_path, sweep_out, sweep_emit, sweep_collect, sweep_args, jobs, caravan_path);
+  }
   if (model->parsed()) return Model(scenario_path, model_out);
   if (replay->parsed()) return Replay(run_dir, partial);
   if (schema->parsed()) {

@@ -118,6 +118,14 @@ bool ReadText(const fs::path& path, std::string* text) {
   return true;
 }
 
+// A number of summary.json; null (how it writes NaN, e.g. a velocity error of a run shorter than
+// velocity_error_from) is NaN.
+double Number(const Json& j, const char* key) {
+  const Json& v = j.at(key);
+  if (v.is_null()) return std::numeric_limits<double>::quiet_NaN();
+  return v.get<double>();
+}
+
 Json RangeJson(const SweepRange& r) { return Json::array({r.lo, r.hi}); }
 
 bool RangeFromJson(const Json& j, SweepRange* r) {
@@ -511,16 +519,20 @@ std::optional<SweepTable> CollectSweep(const std::string& dir, std::string* erro
         const Json& f = s["failure"];
         r.failure_check = f.at("check").get<std::string>();
         r.failure_body = f.at("body").get<std::string>();
-        r.failure_time = f.at("time").get<double>();
+        r.failure_time = Number(f, "time");
       }
-      r.simulated_time = s.at("simulated_time").get<double>();
+      r.simulated_time = Number(s, "simulated_time");
       const Json& p = s.at("payload_tracking");
-      r.payload_max_displacement = p.at("max_displacement_m").get<double>();
-      r.position_error_max = p.at("position_error_max_m").get<double>();
-      r.position_error_rms = p.at("position_error_rms_m").get<double>();
-      r.yaw_error_max = p.at("yaw_error_max_rad").get<double>();
-      r.velocity_error_mean = p.at("velocity_error_mean_mps").get<double>();
+      r.payload_max_displacement = Number(p, "max_displacement_m");
+      r.position_error_max = Number(p, "position_error_max_m");
+      r.position_error_rms = Number(p, "position_error_rms_m");
+      r.yaw_error_max = Number(p, "yaw_error_max_rad");
+      r.velocity_error_mean = Number(p, "velocity_error_mean_mps");
     } catch (const std::exception&) {
+      const SweepTrial trial = r.trial;
+      r = SweepResult{};
+      r.trial = trial;
+      r.failure_time = nan;
       r.outcome = "bad_summary";
     }
   }

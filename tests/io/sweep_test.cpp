@@ -6,7 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <set>
 #include <string>
 #include <vector>
@@ -237,6 +240,47 @@ TEST(Sweep, FrictionOnAScalarPlantKeepsItsModel) {
   // No disturbance in the scenario: pushes start at 40 % of the duration, for 0.8 s.
   EXPECT_DOUBLE_EQ(spec.push_start.lo, 0.4);
   EXPECT_EQ(spec.push_duration.lo, 0.8);
+}
+
+const std::filesystem::path kScratchRoot = caravan::testing::AddScratchRoot("caravan_sweep_test_");
+
+TEST(Sweep, CollectReadsEachTrialsSummaryAndNamesTheOnesThatDidNotFinish) {
+  const Loaded base = ShortPush();
+  SweepArgs args;
+  args.trials = 4;
+  const SweepSpec spec = Resolve(args, base.scenario);
+  const std::filesystem::path dir = caravan::testing::VacantPath(kScratchRoot, "collect");
+  ASSERT_EQ(EmitSweep(dir.string(), base.yaml, base.scenario, spec, "/bin/caravan"), "");
+  EXPECT_NE(EmitSweep(dir.string(), base.yaml, base.scenario, spec, "/bin/caravan"), "") << "not into a used folder";
+  auto write = [&](const char* trial, const std::string& json) {
+    std::filesystem::create_directories(dir / "trials" / trial / "run");
+    std::ofstream(dir / "trials" / trial / "run" / "summary.json") << json;
+  };
+  // A failed run whose velocity error is undefined (summary.json writes NaN as null).
+  write("0000", R"({"outcome": "failed", "failure": {"check": "fallen", "body": "robot1", "time": 0.75},
+      "simulated_time": 0.75, "payload_tracking": {"max_displacement_m": 0.5, "position_error_max_m": 0.25,
+      "position_error_rms_m": 0.125, "yaw_error_max_rad": 0.0625, "velocity_error_mean_mps": null}})");
+  write("0001", R"({"outcome": "running"})");
+  write("0002", "{not json");
+  std::string error;
+  const auto table = CollectSweep(dir.string(), &error);
+  ASSERT_TRUE(table.has_value()) << error;
+  ASSERT_EQ(table->rows.size(), 4u);
+  const SweepResult& failed = table->rows[0];
+  EXPECT_EQ(failed.outcome, "failed");
+  EXPECT_TRUE(failed.Finished());
+  EXPECT_FALSE(failed.Survived());
+  EXPECT_EQ(failed.failure_check, "fallen");
+  EXPECT_EQ(failed.failure_time, 0.75);
+  EXPECT_EQ(failed.position_error_max, 0.25);
+  EXPECT_TRUE(std::isnan(failed.velocity_error_mean));
+  EXPECT_EQ(table->rows[1].outcome, "unfinished");
+  EXPECT_EQ(table->rows[2].outcome, "bad_summary");
+  EXPECT_EQ(table->rows[3].outcome, "not_run");
+  // The parameters come back exactly as they were drawn.
+  for (long i = 0; i < 4; ++i) ExpectSameTrial(table->rows[static_cast<size_t>(i)].trial, SampleTrial(spec, i));
+  EXPECT_FALSE(CollectSweep((dir / "trials").string(), &error).has_value());
+  EXPECT_NE(error.find("sweep.json"), std::string::npos) << error;
 }
 
 TEST(Sweep, SurvivalBinsCountTheTrialsInEachBin) {
