@@ -133,6 +133,10 @@ std::vector<std::string> TrajectoryColumns(const SimulationConfig& config) {
       for (int f = 0; f < kNumFeet; ++f) cols.push_back(r + "." + kFootNames[Z(f)] + ".planned_contact");
     }
   }
+  // The budgeted cut measures over the last failures.budget_window, including the row's step [N s]:
+  // after every other column, as they came later.
+  cols.emplace_back("friction_removed.window");
+  cols.emplace_back("swing_force.window");
   return cols;
 }
 
@@ -213,8 +217,17 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
                                                                s.payload_final_position.y(),
                                                                s.payload_final_position.z()})}};
   j["friction_projection"] = Json{{"removed_impulse_Ns", s.friction_removed_impulse},
-                                  {"clipped_steps", s.friction_clipped_steps}};
+                                  {"clipped_steps", s.friction_clipped_steps},
+                                  {"window_s", s.budget_window},
+                                  {"window_peak_Ns", s.friction_removed_window_peak},
+                                  {"window_peak_end_s", s.friction_removed_window_peak_time},
+                                  {"window_budget_Ns", s.friction_cutoff_limit}};
   j["swing_force_impulse_Ns"] = s.swing_force_impulse;
+  j["swing_force_dropped"] = Json{{"impulse_Ns", s.swing_force_impulse},
+                                  {"window_s", s.budget_window},
+                                  {"window_peak_Ns", s.swing_force_window_peak},
+                                  {"window_peak_end_s", s.swing_force_window_peak_time},
+                                  {"window_budget_Ns", s.swing_force_limit}};
   j["landings"] = Json{{"total", s.landings}, {"fallback", s.fallback_landings}};
   j["solve_time_ms"] =
       Json{{"median", s.solve_ms_median}, {"p99", s.solve_ms_p99}, {"max", s.solve_ms_max}, {"mean", s.solve_ms_mean}};
@@ -390,6 +403,8 @@ void RunWriter::OnPlantStep(const PlantStepView& view) {
       for (int f = 0; f < kNumFeet; ++f) Put(r.planned_contact[Z(f)] ? 1.0 : 0.0);
     }
   }
+  Put(plant.friction_removed_window());
+  Put(plant.swing_force_window());
   EndRow(trajectory_, trajectory_path_, trajectory_written_, trajectory_failed_);
   if (++rows_ % flush_every_ == 0) Flush();
 }

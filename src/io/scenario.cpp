@@ -701,6 +701,16 @@ void FillFailures(Table<FailureThresholds>& t) {
           "fallen below this fraction of nominal_height above the terrain");
   t.Field("grasp_tolerance", kPositive, AT(grasp_tolerance), "m",
           "plant mujoco: a grasp whose weld is violated by more than this is torn (check grasp_torn)");
+  t.Field("budget_window", kPositive, AT(budget_window), "s",
+          "window of the plant's cut budgets: friction_cutoff and swing_force_dropped bound the impulse cut over "
+          "any window of this length");
+  t.Field("friction_cutoff_budget", kNonNegative, AT(friction_cutoff_budget), "",
+          "check friction_cutoff: the impulse the srbd plant's friction-cone projection removes from planned stance "
+          "forces over any budget_window, at most this fraction of the team's weight (payload included) times "
+          "budget_window");
+  t.Field("swing_force_budget", kNonNegative, AT(swing_force_budget), "",
+          "check swing_force_dropped: the planned force on feet the plant has in swing (not applied) over any "
+          "budget_window, at most this fraction of the team's weight times budget_window");
   t.Field("max_tilt_deg",
           Codec<double>{kTilt.type, [](const At& a) { return kTilt.read(a) * kPi / 180.0; },
                         [](const double& rad) { return Json(rad * 180.0 / kPi); }},

@@ -47,6 +47,7 @@ std::vector<GaitSchedule> InitialGaits(const std::vector<GaitSchedule>& schedule
 PlantSettings PlantSettingsFor(const SimulationConfig& config) {
   PlantSettings s = config.plant;
   s.touchdown_time_tolerance = config.mpc.ocp.dt + 2.0 / s.rate;
+  s.budget_window = config.failures.budget_window;
   return s;
 }
 
@@ -150,6 +151,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   double pending_time = 0.0;
 
   FailureReport report;
+  const double team_weight = TeamWeight(plant_->team());
   BodyState ref = x0[0];
   double ref_yaw = Yaw(x0[0].q);
   const Vec2 start_xy = x0[0].p.head<2>();
@@ -164,6 +166,9 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     }
     CheckFailures(plant_->team(), plant_->terrain(), config_.failures, t, plant_->state(), plant_->feet_W(),
                   plant_->contacts(), report, plant_->full_body() ? &grasp_errors_ : nullptr);
+    // What the plant cut from the inputs applied up to t (zero before the first step).
+    CheckBudgets(config_.failures, team_weight, t, plant_->friction_removed_window(), plant_->swing_force_window(),
+                 report);
     for (int c = 0; c < kNumFailureChecks; ++c) {
       if (report.fired[Z(c)]) ++sum.failure_counts[Z(c)];
     }
@@ -251,6 +256,13 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   sum.friction_removed_impulse = plant_->friction_removed_impulse();
   sum.friction_clipped_steps = plant_->friction_clipped_steps();
   sum.swing_force_impulse = plant_->swing_force_impulse();
+  sum.budget_window = config_.failures.budget_window;
+  sum.friction_removed_window_peak = plant_->friction_removed_window_peak();
+  sum.friction_removed_window_peak_time = plant_->friction_removed_window_peak_time();
+  sum.friction_cutoff_limit = config_.failures.friction_cutoff_budget * team_weight * sum.budget_window;
+  sum.swing_force_window_peak = plant_->swing_force_window_peak();
+  sum.swing_force_window_peak_time = plant_->swing_force_window_peak_time();
+  sum.swing_force_limit = config_.failures.swing_force_budget * team_weight * sum.budget_window;
   sum.landings = plant_->landings();
   sum.fallback_landings = plant_->fallback_landings();
   sum.payload_final_position = plant_->state()[0].p;

@@ -10,18 +10,19 @@ namespace {
 inline size_t Z(int i) { return static_cast<size_t>(i); }
 
 constexpr std::array<const char*, kNumFailureChecks> kCheckNames = {
-    "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn"};
+    "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn",
+    "friction_cutoff", "swing_force_dropped"};
 
 bool Finite(const BodyState& b) {
   return b.p.allFinite() && b.q.coeffs().allFinite() && b.v.allFinite() && b.w.allFinite();
 }
 
 void Fire(FailureReport& report, FailureCheck check, int body, int foot, double time, double value,
-          double limit, int detail = 0) {
+          double limit, int detail = 0, double window = 0.0) {
   const auto c = Z(static_cast<int>(check));
   if (report.fired[c]) return;  // keep the first body it fired on
   report.fired[c] = true;
-  report.event[c] = FailureEvent{check, body, foot, time, value, limit, detail};
+  report.event[c] = FailureEvent{check, body, foot, time, value, limit, detail, window};
 }
 
 }  // namespace
@@ -46,10 +47,20 @@ std::string FailureThresholds::Validate() const {
   }
   if (!(max_tilt > 0.0 && max_tilt <= 3.14159265358979323846)) return "failures.max_tilt must be in (0, 180] degrees";
   if (!(grasp_tolerance > 0.0) || !std::isfinite(grasp_tolerance)) return "failures.grasp_tolerance must be positive";
+  if (!(budget_window > 0.0) || !std::isfinite(budget_window)) return "failures.budget_window must be positive";
+  if (!(friction_cutoff_budget >= 0.0) || !std::isfinite(friction_cutoff_budget)) {
+    return "failures.friction_cutoff_budget must be non-negative";
+  }
+  if (!(swing_force_budget >= 0.0) || !std::isfinite(swing_force_budget)) {
+    return "failures.swing_force_budget must be non-negative";
+  }
   return {};
 }
 
-std::string BodyName(int body) { return body == 0 ? std::string("payload") : "robot" + std::to_string(body); }
+std::string BodyName(int body) {
+  if (body < 0) return "team";
+  return body == 0 ? std::string("payload") : "robot" + std::to_string(body);
+}
 
 std::string Describe(const FailureEvent& e) {
   std::string who = BodyName(e.body);
@@ -82,6 +93,15 @@ std::string Describe(const FailureEvent& e) {
     case FailureCheck::kGraspTorn:
       std::snprintf(buf, sizeof buf, "grasp weld violated by %.3f m, beyond grasp_tolerance %.3f m", e.value, e.limit);
       break;
+    case FailureCheck::kFrictionCutoff:
+    case FailureCheck::kSwingForceDropped: {
+      const double w = e.window > 0.0 ? e.window : 1.0;
+      std::snprintf(buf, sizeof buf, "%s %.3f N s (mean %.1f N) over the %.3f s window, beyond the budget %.3f N s (mean %.1f N)",
+                    e.check == FailureCheck::kFrictionCutoff ? "friction cut-off removed"
+                                                             : "planned force on swing feet dropped",
+                    e.value, e.value / w, e.window, e.limit, e.limit / w);
+      break;
+    }
     case FailureCheck::kNonFinite:
     default:
       std::snprintf(buf, sizeof buf, "state is not finite");
@@ -101,6 +121,28 @@ const FailureEvent* FailureReport::FirstFatal(const FailureThresholds& threshold
     if (fired[Z(c)] && thresholds.fatal[Z(c)]) return &event[Z(c)];
   }
   return nullptr;
+}
+
+double TeamWeight(const TeamDescription& team) {
+  double m = team.payload.mass;
+  for (const RobotDescription& r : team.robots) m += r.mass;
+  return m * team.gravity.norm();
+}
+
+void CheckBudgets(const FailureThresholds& th, double team_weight, double time, double friction_removed_window,
+                  double swing_force_window, FailureReport& report) {
+  const double per_fraction = team_weight * th.budget_window;  // [N s] of cut per unit of budget
+  const double friction_limit = th.friction_cutoff_budget * per_fraction;
+  const double swing_limit = th.swing_force_budget * per_fraction;
+  // !(x <= limit): a NaN measure fires too.
+  if (!(friction_removed_window <= friction_limit)) {
+    Fire(report, FailureCheck::kFrictionCutoff, -1, -1, time, friction_removed_window, friction_limit, 0,
+         th.budget_window);
+  }
+  if (!(swing_force_window <= swing_limit)) {
+    Fire(report, FailureCheck::kSwingForceDropped, -1, -1, time, swing_force_window, swing_limit, 0,
+         th.budget_window);
+  }
 }
 
 void CheckFailures(const TeamDescription& team, const Terrain& terrain, const FailureThresholds& th, double time,

@@ -406,6 +406,7 @@ void MujocoPlant::ApplyInputs(const TeamInput& u) {
       if (hit[Z(g)]) ++st.saturated_steps[Z(g)];
     }
   }
+  RecordStepCuts();
   inputs_applied_ = true;
 }
 

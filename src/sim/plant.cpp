@@ -29,6 +29,7 @@ std::string PlantSettings::Validate() const {
     return "plant.swing_clearance must be non-negative and finite";
   }
   if (!(touchdown_time_tolerance >= 0.0)) return "plant.touchdown_time_tolerance must be non-negative";
+  if (!(budget_window > 0.0) || !std::isfinite(budget_window)) return "failures.budget_window must be positive";
   return {};
 }
 
@@ -77,6 +78,92 @@ Vec3 SwingFootPosition(const Vec3& p_liftoff, const Vec3& p_touchdown, double pr
   return p;
 }
 
+Vec3 SwingFootPositionRate(const Vec3& p_liftoff, const Vec3& p_touchdown, double progress, double clearance) {
+  if (!(progress >= 0.0 && progress <= 1.0)) return Vec3::Zero();
+  const double s = progress;
+  const auto rate = [](double u) { return 6.0 * u * (1.0 - u); };  // d SmoothStep / du
+  Vec3 d;
+  d.head<2>() = rate(s) * (p_touchdown.head<2>() - p_liftoff.head<2>());
+  const double apex = std::max(p_liftoff.z(), p_touchdown.z()) + clearance;
+  d.z() = s < 0.5 ? 2.0 * rate(2.0 * s) * (apex - p_liftoff.z()) : 2.0 * rate(2.0 * s - 1.0) * (p_touchdown.z() - apex);
+  return d;
+}
+
+namespace {
+
+// Progress of the nominal spline at t; 0 when the swing has no finite positive span.
+inline double Progress(const SwingTrajectory& s, double t) {
+  const double span = s.touchdown_time - s.liftoff_time;
+  return (std::isfinite(span) && span > 0.0) ? (t - s.liftoff_time) / span : 0.0;
+}
+
+// The offset's Hermite parameter sigma in [0, 1] over [reaim_time, touchdown_time] and its span T;
+// T = inf (sigma 0: the offset stays) when there is no finite touchdown.
+inline double OffsetSigma(const SwingTrajectory& s, double t, double& T) {
+  T = s.touchdown_time - s.reaim_time;
+  if (!std::isfinite(T)) return 0.0;
+  if (!(T > 0.0)) return 1.0;
+  return std::clamp((t - s.reaim_time) / T, 0.0, 1.0);
+}
+
+}  // namespace
+
+void SwingTrajectory::Start(const Vec3& p_liftoff, double t_liftoff, const Vec3& target, double t_touchdown,
+                            double clear) {
+  liftoff_p_W = p_liftoff;
+  liftoff_time = t_liftoff;
+  target_p_W = target;
+  touchdown_time = t_touchdown;
+  clearance = clear;
+  offset_p_W.setZero();
+  offset_v_W.setZero();
+  reaim_time = t_liftoff;
+}
+
+void SwingTrajectory::Reaim(double t, const Vec3& target, double t_touchdown) {
+  const Vec3 p = Position(t);
+  const Vec3 v = Velocity(t);
+  target_p_W = target;
+  touchdown_time = t_touchdown;
+  reaim_time = t;
+  // The offset that keeps position and velocity at t on the new nominal spline.
+  offset_p_W = p - SwingFootPosition(liftoff_p_W, target_p_W, Progress(*this, t), clearance);
+  const double span = touchdown_time - liftoff_time;
+  const Vec3 v_nominal = (std::isfinite(span) && span > 0.0)
+                             ? Vec3(SwingFootPositionRate(liftoff_p_W, target_p_W, Progress(*this, t), clearance) / span)
+                             : Vec3::Zero();
+  offset_v_W = v - v_nominal;
+}
+
+Vec3 SwingTrajectory::Position(double t) const {
+  double T = 0.0;
+  const double sg = OffsetSigma(*this, t, T);
+  // Cubic Hermite with value offset_p, slope offset_v at sigma 0 and zero value and slope at 1:
+  // h00 = 2 s^3 - 3 s^2 + 1, h10 = s^3 - 2 s^2 + s.
+  const double h00 = (2.0 * sg - 3.0) * sg * sg + 1.0;
+  const double h10 = ((sg - 2.0) * sg + 1.0) * sg;
+  Vec3 p = SwingFootPosition(liftoff_p_W, target_p_W, Progress(*this, t), clearance);
+  p += h00 * offset_p_W;
+  if (std::isfinite(T)) p += (h10 * T) * offset_v_W;
+  return p;
+}
+
+Vec3 SwingTrajectory::Velocity(double t) const {
+  const double span = touchdown_time - liftoff_time;
+  Vec3 v = Vec3::Zero();
+  if (std::isfinite(span) && span > 0.0) {
+    v = SwingFootPositionRate(liftoff_p_W, target_p_W, Progress(*this, t), clearance) / span;
+  }
+  double T = 0.0;
+  const double sg = OffsetSigma(*this, t, T);
+  if (std::isfinite(T) && T > 0.0 && sg < 1.0) {
+    const double d00 = 6.0 * sg * (sg - 1.0);      // h00'
+    const double d10 = (3.0 * sg - 4.0) * sg + 1.0;  // h10'
+    v += (d00 / T) * offset_p_W + d10 * offset_v_W;
+  }
+  return v;
+}
+
 Plant::Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, PlantSettings settings,
              std::vector<Disturbance> disturbances)
     : team_(std::move(team)),
@@ -110,6 +197,9 @@ Plant::Plant(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> ga
     disturbance_steps_.push_back({std::lround(dist.start_time * settings_.rate),
                                   std::lround((dist.start_time + dist.duration) * settings_.rate)});
   }
+  const auto window_steps = static_cast<size_t>(std::max(1L, std::lround(settings_.budget_window * settings_.rate)));
+  removed_window_.Resize(window_steps);
+  swing_window_.Resize(window_steps);
   x_.assign(Z(R + 1), BodyState{});
   feet_.assign(Z(R), {});
   feet_W_.assign(Z(R), ZeroVec3s());
@@ -148,6 +238,12 @@ void Plant::ResetCommon(const TeamState& x, const std::vector<std::array<Vec3, k
   removed_impulse_ = 0.0;
   clipped_steps_ = 0;
   swing_impulse_ = 0.0;
+  recorded_removed_ = 0.0;
+  recorded_swing_ = 0.0;
+  removed_window_.Clear();
+  swing_window_.Clear();
+  removed_window_peak_ = removed_window_peak_time_ = 0.0;
+  swing_window_peak_ = swing_window_peak_time_ = 0.0;
   landings_ = 0;
   fallback_landings_ = 0;
   for (int i = 0; i < R; ++i) {
@@ -171,6 +267,45 @@ void Plant::UpdateDisturbances() {
       extra_force_W_[Z(disturbances_[d].body)] += disturbances_[d].force_W;
       extra_torque_W_[Z(disturbances_[d].body)] += disturbances_[d].torque_W;
     }
+  }
+}
+
+void Plant::WindowSum::Resize(size_t n) {
+  values_.assign(std::max<size_t>(n, 1), 0.0);
+  Clear();
+}
+
+void Plant::WindowSum::Clear() {
+  std::fill(values_.begin(), values_.end(), 0.0);
+  next_ = 0;
+  pushes_ = 0;
+  sum_ = 0.0;
+}
+
+void Plant::WindowSum::Push(double v) {
+  sum_ += v - values_[next_];
+  values_[next_] = v;
+  next_ = (next_ + 1) % values_.size();
+  // Re-sum once per lap so that the running sum's round-off cannot build up over a long run.
+  if (++pushes_ % values_.size() == 0) {
+    sum_ = 0.0;
+    for (double x : values_) sum_ += x;
+  }
+}
+
+void Plant::RecordStepCuts() {
+  const double t_end = time() + h_;
+  removed_window_.Push(removed_impulse_ - recorded_removed_);
+  swing_window_.Push(swing_impulse_ - recorded_swing_);
+  recorded_removed_ = removed_impulse_;
+  recorded_swing_ = swing_impulse_;
+  if (removed_window_.sum() > removed_window_peak_) {
+    removed_window_peak_ = removed_window_.sum();
+    removed_window_peak_time_ = t_end;
+  }
+  if (swing_window_.sum() > swing_window_peak_) {
+    swing_window_peak_ = swing_window_.sum();
+    swing_window_peak_time_ = t_end;
   }
 }
 
@@ -279,6 +414,7 @@ void SrbdPlant::ApplyInputs(const TeamInput& u) {
     ai.tau_h = ui.tau_h;
   }
   if (clipped) ++clipped_steps_;
+  RecordStepCuts();
   UpdateDisturbances();
   // (2a)-(3b) with the applied wrenches.
   ContinuousDynamics(team_, x_, applied_, contacts_, acc_, &extra_force_W_, &extra_torque_W_);

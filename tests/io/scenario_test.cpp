@@ -412,11 +412,14 @@ TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToT
   const Scenario old = LoadScenarioFile(
       (fs::path(CARAVAN_SOURCE_DIR) / "tests" / "io" / "data" / "push_config_single_penalty.json").string());
   Scenario push = LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "push.yaml").string());
-  // Its failures.fatal lists the six checks of its day: grasp_torn (the full-body plant's, added
-  // since) is therefore counted, not fatal, for it; everything else is the same.
-  EXPECT_TRUE(push.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)]);
-  EXPECT_FALSE(old.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)]);
-  push.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)] = false;
+  // Its failures.fatal lists the six checks of its day: grasp_torn (the full-body plant's) and the
+  // plant's cut budgets, added since, are therefore counted, not fatal, for it; everything else
+  // (their thresholds included, at their defaults) is the same.
+  for (FailureCheck c : {FailureCheck::kGraspTorn, FailureCheck::kFrictionCutoff, FailureCheck::kSwingForceDropped}) {
+    EXPECT_TRUE(push.config.failures.fatal[static_cast<size_t>(c)]) << ToString(c);
+    EXPECT_FALSE(old.config.failures.fatal[static_cast<size_t>(c)]) << ToString(c);
+    push.config.failures.fatal[static_cast<size_t>(c)] = false;
+  }
   EXPECT_EQ(ScenarioToJson(old), ScenarioToJson(push));
   EXPECT_EQ(old.warnings.size(), 1u);
 }

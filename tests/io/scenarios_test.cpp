@@ -57,6 +57,23 @@ std::string Outcome(const RunSummary& s) {
 
 long CountOf(const RunSummary& s, FailureCheck c) { return s.failure_counts[static_cast<size_t>(c)]; }
 
+// What the plant cut from the plans stayed within the budgets (issue 10): over every window the
+// friction cone removed, and the swing feet dropped, less than the documented fractions of the
+// team's weight. Also prints the peaks for the record.
+void ExpectCutsWithinBudget(const std::string& name, const RunSummary& s) {
+  EXPECT_GT(s.friction_cutoff_limit, 0.0);
+  EXPECT_LE(s.friction_removed_window_peak, s.friction_cutoff_limit)
+      << name << ": friction cut-off peak at t = " << s.friction_removed_window_peak_time << " s";
+  EXPECT_LE(s.swing_force_window_peak, s.swing_force_limit)
+      << name << ": swing force peak at t = " << s.swing_force_window_peak_time << " s";
+  EXPECT_EQ(CountOf(s, FailureCheck::kFrictionCutoff), 0) << name;
+  EXPECT_EQ(CountOf(s, FailureCheck::kSwingForceDropped), 0) << name;
+  std::printf("%s: friction cut %.3f N s over %.2f s at most (budget %.3f), %.1f N s in all; swing force dropped "
+              "%.3f N s at most (budget %.3f), %.1f N s in all\n",
+              name.c_str(), s.friction_removed_window_peak, s.budget_window, s.friction_cutoff_limit,
+              s.friction_removed_impulse, s.swing_force_window_peak, s.swing_force_limit, s.swing_force_impulse);
+}
+
 TEST(Experiments, PushKeepsThePayloadWithin5cmAndNobodyFallsOrLetsGo) {
   const Scenario s = Shipped("push");
   ASSERT_FALSE(s.config.disturbances.empty());
@@ -68,6 +85,7 @@ TEST(Experiments, PushKeepsThePayloadWithin5cmAndNobodyFallsOrLetsGo) {
   EXPECT_LT(watch.max_payload_displacement_, 0.05);
   EXPECT_EQ(CountOf(sum, FailureCheck::kFallen), 0);
   EXPECT_EQ(CountOf(sum, FailureCheck::kGripLost), 0);
+  ExpectCutsWithinBudget("push", sum);
   RecordProperty("max_payload_displacement_m", std::to_string(watch.max_payload_displacement_));
   std::printf("push: max payload displacement %.4f m, outcome %s\n", watch.max_payload_displacement_,
               Outcome(sum).c_str());
@@ -86,6 +104,7 @@ TEST(Experiments, DitchesNoStanceFootInADitchAndThePayloadCrossesTheField) {
   EXPECT_EQ(CountOf(sum, FailureCheck::kFootInDitch), 0);
   EXPECT_LE(watch.deepest_in_ditch_, 0.0) << "a stance foot was " << watch.deepest_in_ditch_ << " m inside a ditch";
   EXPECT_GT(watch.final_payload_.x(), far_edge) << "the payload did not reach the far side (x = " << far_edge << ")";
+  ExpectCutsWithinBudget("ditches", sum);
   std::printf("ditches: payload at x = %.3f (far edge %.3f), closest stance foot %.4f m from a ditch, %s\n",
               watch.final_payload_.x(), far_edge, -watch.deepest_in_ditch_, Outcome(sum).c_str());
 }
@@ -103,6 +122,7 @@ TEST(Experiments, RampTheTeamCarriesThePayloadToTheTopPlateau) {
   // On the plateau: the ground under the payload within 5 % of the ramp's full height.
   const double ground = ramp->Height(watch.final_payload_.x(), watch.final_payload_.y());
   EXPECT_GE(ground - ramp->base(), 0.95 * ramp->H()) << "payload ended at x = " << watch.final_payload_.x();
+  ExpectCutsWithinBudget("ramp", sum);
   std::printf("ramp: payload at x = %.3f over ground %.3f m (H = %.2f), %s\n", watch.final_payload_.x(), ground,
               ramp->H(), Outcome(sum).c_str());
 }
@@ -120,6 +140,7 @@ void ExpectCarriesAtTheCommandedSpeed(const std::string& name) {
   EXPECT_EQ(sum.outcome, RunOutcome::kCompleted) << name << ": " << Outcome(sum);
   EXPECT_DOUBLE_EQ(sum.simulated_time, s.config.duration);
   EXPECT_LT(sum.velocity_error_mean, 0.1) << name;
+  ExpectCutsWithinBudget(name, sum);
   for (int c = 0; c < kNumFailureChecks; ++c) {
     EXPECT_EQ(sum.failure_counts[static_cast<size_t>(c)], 0) << ToString(static_cast<FailureCheck>(c));
   }

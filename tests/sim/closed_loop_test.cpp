@@ -147,6 +147,30 @@ TEST(ClosedLoop, DelayModeWithTheModelledSolveTimeIsReproducible) {
   }
 }
 
+// The cut budgets reach the loop: a plant whose ground is ice (mu 0) cuts every tangential force of
+// plans made for mu 0.8, beyond the friction budget, and the run ends on friction_cutoff with value
+// and limit in N s; the same team on the controller's own ground stays within both budgets.
+TEST(ClosedLoop, ARunFailsWhenThePlantCutsMoreThanTheFrictionBudget) {
+  SimulationConfig c = TwoLaikagos();
+  c.commands = {CommandSegment{0.0, VelocityCommand{0.4, 0.0, 0.0}}};
+  const RunSummary good = ClosedLoop(c).Run();
+  EXPECT_EQ(good.outcome, RunOutcome::kCompleted);
+  EXPECT_LE(good.friction_removed_window_peak, good.friction_cutoff_limit);
+  EXPECT_LE(good.swing_force_window_peak, good.swing_force_limit);
+  EXPECT_NEAR(good.friction_cutoff_limit,
+              c.failures.friction_cutoff_budget * TeamWeight(c.team) * c.failures.budget_window, 1e-9);
+  c.plant.mu = 0.0;
+  const RunSummary ice = ClosedLoop(c).Run();
+  ASSERT_EQ(ice.outcome, RunOutcome::kFailed);
+  ASSERT_TRUE(ice.failure.has_value());
+  EXPECT_EQ(ice.failure->check, FailureCheck::kFrictionCutoff) << Describe(*ice.failure);
+  EXPECT_GT(ice.failure->value, ice.failure->limit);
+  EXPECT_DOUBLE_EQ(ice.failure->limit, ice.friction_cutoff_limit);
+  EXPECT_GE(ice.friction_removed_window_peak, ice.failure->value);
+  std::printf("good: friction cut peak %.4f N s, swing %.4f N s; ice: %s\n", good.friction_removed_window_peak,
+              good.swing_force_window_peak, Describe(*ice.failure).c_str());
+}
+
 TEST(ClosedLoop, RejectsAnUnknownSolveTimeSource) {
   SimulationConfig c = TwoLaikagos();
   c.solve_time.source = "stopwatch";

@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace caravan {
@@ -151,6 +152,64 @@ TEST(FailureChecks, OnlyChecksMarkedFatalEndARun) {
   EXPECT_EQ(s.report.FirstFatal(s.thresholds), nullptr);
 }
 
+// The budgets are fractions of the team's weight over the window; value and limit come out in N s,
+// and the message gives both and the mean force over the window in N.
+TEST(FailureChecks, CutBudgetsFireAboveTheirFractionOfTheTeamWeightOverTheWindow) {
+  Scene s;
+  const double weight = TeamWeight(s.team);
+  EXPECT_NEAR(weight, (16.0 + 2 * 25.2) * 9.81, 1e-9);
+  s.thresholds.budget_window = 0.1;
+  s.thresholds.friction_cutoff_budget = 0.05;
+  s.thresholds.swing_force_budget = 0.2;
+  const double friction_limit = 0.05 * weight * 0.1, swing_limit = 0.2 * weight * 0.1;  // [N s]
+  s.Check();
+  CheckBudgets(s.thresholds, weight, 1.5, 0.99 * friction_limit, 0.99 * swing_limit, s.report);
+  EXPECT_FALSE(s.report.Any());  // a sensible plan: some cut, within the budgets
+  s.Check();
+  CheckBudgets(s.thresholds, weight, 1.5, 1.01 * friction_limit, 0.99 * swing_limit, s.report);
+  ASSERT_TRUE(s.report.fired[static_cast<size_t>(FailureCheck::kFrictionCutoff)]);
+  EXPECT_FALSE(s.report.fired[static_cast<size_t>(FailureCheck::kSwingForceDropped)]);
+  const FailureEvent& f = s.Event(FailureCheck::kFrictionCutoff);
+  EXPECT_EQ(f.body, -1);
+  EXPECT_DOUBLE_EQ(f.value, 1.01 * friction_limit);
+  EXPECT_DOUBLE_EQ(f.limit, friction_limit);
+  EXPECT_DOUBLE_EQ(f.window, 0.1);
+  ASSERT_EQ(s.report.FirstFatal(s.thresholds), &f);
+  const std::string msg = Describe(f);
+  char expected[256];
+  std::snprintf(expected, sizeof expected, "friction_cutoff: team friction cut-off removed %.3f N s (mean %.1f N) "
+                "over the 0.100 s window, beyond the budget %.3f N s (mean %.1f N) at t = 1.500 s",
+                f.value, f.value / 0.1, f.limit, f.limit / 0.1);
+  EXPECT_EQ(msg, expected);
+  s.Check();
+  CheckBudgets(s.thresholds, weight, 2.0, 0.0, 1.5 * swing_limit, s.report);
+  ASSERT_TRUE(s.report.fired[static_cast<size_t>(FailureCheck::kSwingForceDropped)]);
+  const FailureEvent& w = s.Event(FailureCheck::kSwingForceDropped);
+  EXPECT_DOUBLE_EQ(w.value, 1.5 * swing_limit);
+  EXPECT_DOUBLE_EQ(w.limit, swing_limit);
+  EXPECT_NE(Describe(w).find("swing_force_dropped: team planned force on swing feet dropped"), std::string::npos)
+      << Describe(w);
+  // Counted only when not fatal; a NaN measure fires rather than passing silently.
+  s.thresholds.fatal[static_cast<size_t>(FailureCheck::kSwingForceDropped)] = false;
+  EXPECT_EQ(s.report.FirstFatal(s.thresholds), nullptr);
+  s.Check();
+  CheckBudgets(s.thresholds, weight, 2.0, std::numeric_limits<double>::quiet_NaN(), 0.0, s.report);
+  EXPECT_TRUE(s.report.fired[static_cast<size_t>(FailureCheck::kFrictionCutoff)]);
+}
+
+TEST(FailureChecks, RejectsBadBudgets) {
+  FailureThresholds th;
+  EXPECT_EQ(th.Validate(), "");
+  th.budget_window = 0.0;
+  EXPECT_NE(th.Validate().find("failures.budget_window"), std::string::npos);
+  th = FailureThresholds{};
+  th.friction_cutoff_budget = -0.1;
+  EXPECT_NE(th.Validate().find("failures.friction_cutoff_budget"), std::string::npos);
+  th = FailureThresholds{};
+  th.swing_force_budget = std::numeric_limits<double>::infinity();
+  EXPECT_NE(th.Validate().find("failures.swing_force_budget"), std::string::npos);
+}
+
 TEST(FailureChecks, NamesRoundTrip) {
   for (int c = 0; c < kNumFailureChecks; ++c) {
     const auto check = static_cast<FailureCheck>(c);
@@ -159,6 +218,9 @@ TEST(FailureChecks, NamesRoundTrip) {
   EXPECT_FALSE(FailureCheckFromString("grip").has_value());
   EXPECT_EQ(BodyName(0), "payload");
   EXPECT_EQ(BodyName(3), "robot3");
+  EXPECT_EQ(BodyName(-1), "team");
+  EXPECT_EQ(FailureCheckFromString("friction_cutoff"), FailureCheck::kFrictionCutoff);
+  EXPECT_EQ(FailureCheckFromString("swing_force_dropped"), FailureCheck::kSwingForceDropped);
 }
 
 }  // namespace

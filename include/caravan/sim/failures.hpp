@@ -1,7 +1,8 @@
 #pragma once
 /// What a real robot would fail on (DESIGN §5, issue 4), checked on the plant's state every step:
 /// the grip lost, a leg over-extended, a stance foot in a ditch or outside every allowed region, a
-/// robot fallen, a non-finite state.
+/// robot fallen, a non-finite state; and the plant's budgets of what it cuts from the plan (the
+/// friction cut-off and the force dropped on swing feet, DESIGN §5 "counted, reported and budgeted").
 #include <array>
 #include <optional>
 #include <string>
@@ -21,10 +22,17 @@ enum class FailureCheck : int {
   kFallen,              ///< CoM too low above the terrain, or the trunk tilted too far
   kNonFinite,           ///< NaN or Inf in a body's state
   kGraspTorn,           ///< full-body plant: a hand's weld violated by more than grasp_tolerance
+  /// The plant removed more planned stance force (projection onto the friction cone, Plant::
+  /// friction_removed_window) over the last budget_window than friction_cutoff_budget allows.
+  kFrictionCutoff,
+  /// The plan put more force on feet the plant has in swing (Plant::swing_force_window) over the
+  /// last budget_window than swing_force_budget allows.
+  kSwingForceDropped,
   kCount
 };
 inline constexpr int kNumFailureChecks = static_cast<int>(FailureCheck::kCount);
-/// "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn".
+/// "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn",
+/// "friction_cutoff", "swing_force_dropped".
 const char* ToString(FailureCheck check);
 std::optional<FailureCheck> FailureCheckFromString(std::string_view name);
 
@@ -34,8 +42,24 @@ struct FailureThresholds {
   double fall_height_fraction = 0.5;   ///< fallen below this fraction of nominal_height above the terrain
   double max_tilt = 60.0 * 3.14159265358979323846 / 180.0;  ///< trunk z axis to world z [rad]
   double grasp_tolerance = 0.02;       ///< full-body plant: weld position violation that tears a grasp [m]
+  /// The plant's cut budgets are windowed, not run totals: a total grows with the run's length, while
+  /// a robot fails on what it loses at once (a foot that slips, a trunk that drops), so the budget
+  /// bounds the impulse cut over any window of this length, as a fraction of the team's weight times
+  /// the window, i.e. the mean cut force over the window per unit of team weight. 0.1 s is three MPC
+  /// intervals at 30 Hz: long enough to ignore the single plant step at a contact switch, short
+  /// enough that a trunk falling for it drops by g/2 (0.1 s)^2 = 5 cm at most [s].
+  double budget_window = 0.1;
+  /// kFrictionCutoff: the impulse the friction-cone projection removes from stance forces over any
+  /// budget_window, at most this fraction of team weight x budget_window. A plan that respects (9)-(10)
+  /// loses nothing (its pyramid lies inside the cone); one that pulls on the ground or pushes
+  /// sideways beyond mu loses it all.
+  double friction_cutoff_budget = 0.05;
+  /// kSwingForceDropped: planned force on feet the plant has in swing over any budget_window, at
+  /// most this fraction of team weight x budget_window. The plan's contact flags are sampled on its
+  /// grid, so near a lift-off it holds stance force up to one MPC interval into the plant's swing.
+  double swing_force_budget = 0.15;
   /// Which checks end the run (all by default); the others are only counted.
-  std::array<bool, kNumFailureChecks> fatal = {true, true, true, true, true, true, true};
+  std::array<bool, kNumFailureChecks> fatal = {true, true, true, true, true, true, true, true, true};
   /// Empty when valid, else a message naming the field.
   std::string Validate() const;
 };
@@ -50,9 +74,12 @@ struct FailureEvent {
   double limit = 0.0;   ///< the bound it crossed
   /// kFallen: 0 height, 1 tilt; kFootInDitch: the ditch index; kFootOutsideRegions: the nearest region.
   int detail = 0;
+  /// kFrictionCutoff, kSwingForceDropped: the window [s] that value and limit [N s] are taken over
+  /// (body -1: the whole team).
+  double window = 0.0;
 };
 
-/// "payload" or "robot<i>".
+/// "payload", "robot<i>", or "team" for a negative body (the budget checks).
 std::string BodyName(int body);
 /// E.g. "grip_lost: robot2 shoulder-to-handle distance 0.43 m exceeds arm_reach + margin 0.41 m at
 /// t = 3.412 s".
@@ -66,6 +93,15 @@ struct FailureReport {
   /// The first fired check (in enum order) that `thresholds` call fatal; nullptr when none.
   const FailureEvent* FirstFatal(const FailureThresholds& thresholds) const;
 };
+
+/// The team's weight sum_i m^i |g| with the payload [N]: what the cut budgets are fractions of.
+double TeamWeight(const TeamDescription& team);
+
+/// Fires kFrictionCutoff / kSwingForceDropped into `report` (after CheckFailures, which clears it)
+/// when the plant's windowed impulses `friction_removed_window` / `swing_force_window` [N s] over the
+/// last `thresholds.budget_window` exceed their budgets for a team of weight `team_weight` [N].
+void CheckBudgets(const FailureThresholds& thresholds, double team_weight, double time,
+                  double friction_removed_window, double swing_force_window, FailureReport& report);
 
 /// Runs every check on the team state `x` (size R+1) with feet `feet_W[i-1][f]` (world) and contact
 /// flags `contacts[i-1]` at `time`; `grasp_errors[i-1]` (the full-body plant's weld violations [m], may be

@@ -42,6 +42,9 @@ struct PlantSettings {
   /// How far the plan's touchdown time may be from the gait's for its foothold to be used [s]. The
   /// plan's touchdown lies on its grid, up to one MPC interval after the gait's.
   double touchdown_time_tolerance = 0.05;
+  /// Window of the cut measures (friction_removed_window, swing_force_window) [s]; the closed loop
+  /// sets it to failures.budget_window.
+  double budget_window = 0.1;
   /// Empty when valid, else a message naming the field.
   std::string Validate() const;
 };
@@ -107,6 +110,33 @@ Vec3 ProjectOntoFrictionCone(const Vec3& f, const Vec3& n, double mu);
 /// horizontally the cubic 3s^2 - 2s^3 (zero velocity at both ends); vertically two cubics that rise to
 /// max(z_liftoff, z_touchdown) + clearance at progress 1/2 and fall to the touchdown height.
 Vec3 SwingFootPosition(const Vec3& p_liftoff, const Vec3& p_touchdown, double progress, double clearance);
+/// d SwingFootPosition / d progress (world) [m per unit progress]; zero outside [0, 1].
+Vec3 SwingFootPositionRate(const Vec3& p_liftoff, const Vec3& p_touchdown, double progress, double clearance);
+
+/// A swing foot's path, world frame, continuous in position and velocity when its target or its
+/// touchdown time changes mid-swing. It is the nominal SwingFootPosition spline from the lift-off point
+/// to the current target over [liftoff_time, touchdown_time], plus an offset that, at the last re-aim
+/// time t_c, takes up the difference between where the foot is (and how fast it moves) and where the
+/// new nominal spline would have it, and decays to zero value and slope at touchdown (a cubic Hermite
+/// over [t_c, touchdown_time]). So the foot lands on the last target, keeps the nominal apex profile,
+/// and never jumps; it is the plain spline when no re-aim happens. Value type; allocation-free.
+struct SwingTrajectory {
+  Vec3 liftoff_p_W = Vec3::Zero();  ///< start of the nominal spline [m]
+  double liftoff_time = 0.0;        ///< [s]
+  Vec3 target_p_W = Vec3::Zero();   ///< where it lands [m]
+  double touchdown_time = 0.0;      ///< when it lands [s]; not finite: the foot holds still
+  double clearance = 0.0;           ///< apex above the higher end point [m]
+  Vec3 offset_p_W = Vec3::Zero();   ///< offset at reaim_time [m]
+  Vec3 offset_v_W = Vec3::Zero();   ///< its rate at reaim_time [m/s]
+  double reaim_time = 0.0;          ///< t_c [s]
+
+  /// A swing from rest at `p_liftoff` at `t_liftoff` to `target` at `t_touchdown`.
+  void Start(const Vec3& p_liftoff, double t_liftoff, const Vec3& target, double t_touchdown, double clear);
+  /// From time `t` on, land on `target` at `t_touchdown`, continuing from Position(t) and Velocity(t).
+  void Reaim(double t, const Vec3& target, double t_touchdown);
+  Vec3 Position(double t) const;
+  Vec3 Velocity(double t) const;
+};
 
 /// One foot of the plant.
 struct PlantFoot {
@@ -119,6 +149,7 @@ struct PlantFoot {
   Vec3 target_p_W = Vec3::Zero();       ///< MpcPlan::next_touchdown p_W
   double target_time = 0.0;             ///< MpcPlan::next_touchdown time [s]
   bool last_landing_fallback = false;   ///< the last touchdown used the hip projection
+  SwingTrajectory swing;                ///< srbd plant: the current (or last) swing's path
 };
 
 struct FullBodyStatus;
@@ -189,6 +220,16 @@ class Plant {
   long friction_clipped_steps() const { return clipped_steps_; }
   /// Sum over steps of |f_planned| h on feet the plant has in swing (the plan's grid saw stance) [N s].
   double swing_force_impulse() const { return swing_impulse_; }
+  /// The budgeted measures (FailureCheck::kFrictionCutoff, kSwingForceDropped): friction_removed_impulse
+  /// and swing_force_impulse accumulated over the last settings().budget_window only, i.e. over the
+  /// steps whose inputs were applied in (t_end - budget_window, t_end], t_end the end of the last
+  /// applied step [N s]; with their largest values over the run and the t_end where they occurred.
+  double friction_removed_window() const { return removed_window_.sum(); }
+  double friction_removed_window_peak() const { return removed_window_peak_; }
+  double friction_removed_window_peak_time() const { return removed_window_peak_time_; }
+  double swing_force_window() const { return swing_window_.sum(); }
+  double swing_force_window_peak() const { return swing_window_peak_; }
+  double swing_force_window_peak_time() const { return swing_window_peak_time_; }
   long landings() const { return landings_; }
   /// Touchdowns without a usable plan target, landed at the hip projected onto the terrain.
   long fallback_landings() const { return fallback_landings_; }
@@ -207,6 +248,24 @@ class Plant {
   /// The scripted disturbances acting over the current step, into disturbance_force_W/torque_W.
   void UpdateDisturbances();
   Vec3 HipOnTerrain(int robot, int foot) const;
+  /// Ends ApplyInputs: pushes this step's increments of removed_impulse_ and swing_impulse_ into the
+  /// windows and updates their peaks. Call exactly once per ApplyInputs, after the counters.
+  void RecordStepCuts();
+
+  /// Sum of the last n pushed values over a ring buffer sized at setup; allocation-free after that.
+  class WindowSum {
+   public:
+    void Resize(size_t n);
+    void Clear();
+    void Push(double v);
+    double sum() const { return sum_ > 0.0 ? sum_ : 0.0; }  // round-off never shows a negative sum
+
+   private:
+    std::vector<double> values_;
+    size_t next_ = 0;
+    size_t pushes_ = 0;
+    double sum_ = 0.0;
+  };
 
   TeamDescription team_;
   Terrain terrain_;
@@ -230,6 +289,14 @@ class Plant {
   double removed_impulse_ = 0.0;
   long clipped_steps_ = 0;
   double swing_impulse_ = 0.0;
+  double recorded_removed_ = 0.0;  ///< removed_impulse_ at the last RecordStepCuts
+  double recorded_swing_ = 0.0;    ///< swing_impulse_ at the last RecordStepCuts
+  WindowSum removed_window_;
+  WindowSum swing_window_;
+  double removed_window_peak_ = 0.0;
+  double removed_window_peak_time_ = 0.0;
+  double swing_window_peak_ = 0.0;
+  double swing_window_peak_time_ = 0.0;
   long landings_ = 0;
   long fallback_landings_ = 0;
 };

@@ -143,6 +143,16 @@ struct RunSummary {
   double friction_removed_impulse = 0.0;  ///< [N s]
   long friction_clipped_steps = 0;
   double swing_force_impulse = 0.0;       ///< planned force on feet the plant had in swing [N s]
+  /// The budgeted measures (failures.budget_window, FailureCheck::kFrictionCutoff / kSwingForceDropped):
+  /// the largest impulse over any budget_window [N s], the end of that window [s], and the budget [N s]
+  /// (fraction x team weight x window).
+  double budget_window = 0.0;                   ///< [s]
+  double friction_removed_window_peak = 0.0;    ///< [N s]
+  double friction_removed_window_peak_time = 0.0;  ///< [s]
+  double friction_cutoff_limit = 0.0;           ///< [N s]
+  double swing_force_window_peak = 0.0;         ///< [N s]
+  double swing_force_window_peak_time = 0.0;    ///< [s]
+  double swing_force_limit = 0.0;               ///< [N s]
   long landings = 0;
   long fallback_landings = 0;
   double solve_ms_median = 0.0;
