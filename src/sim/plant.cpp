@@ -332,12 +332,13 @@ void SrbdPlant::UpdateFeet(bool at_reset) {
     for (int f = 0; f < kNumFeet; ++f) {
       PlantFoot& ft = feet_[Z(i)][Z(f)];
       const bool c = flags[Z(f)];
+      bool swing_starts = false;
       if (at_reset) {
         if (!c) {
           ft.liftoff_p_W = ft.p_W;
           const double lo = gait.LastLiftoff(f, t);
           ft.liftoff_time = std::isfinite(lo) ? lo : t;
-          ft.touchdown_time = gait.NextTouchdown(f, t);
+          swing_starts = true;
         }
       } else if (c && !ft.contact) {
         // Touchdown: where the latest plan put it, if that plan meant this touchdown.
@@ -353,15 +354,26 @@ void SrbdPlant::UpdateFeet(bool at_reset) {
       } else if (!c && ft.contact) {
         ft.liftoff_p_W = ft.p_W;
         ft.liftoff_time = t;
+        swing_starts = true;
       }
       ft.contact = c;
       if (!c) {
         // The gait may change during a swing: ask for its end every step.
         ft.touchdown_time = gait.NextTouchdown(f, t);
-        const Vec3 target = (ft.has_target && ft.target_p_W.allFinite()) ? ft.target_p_W : HipOnTerrain(i + 1, f);
-        const double span = ft.touchdown_time - ft.liftoff_time;
-        const double progress = (std::isfinite(span) && span > 0.0) ? (t - ft.liftoff_time) / span : 0.0;
-        ft.p_W = SwingFootPosition(ft.liftoff_p_W, target, progress, settings_.swing_clearance);
+        // Aim where the touchdown above will land: the plan's target if it means this touchdown, else
+        // the hip projected onto the terrain.
+        const bool use_target = ft.has_target && ft.target_p_W.allFinite() &&
+                                std::abs(ft.target_time - ft.touchdown_time) <= settings_.touchdown_time_tolerance;
+        Vec3 aim = use_target ? ft.target_p_W : HipOnTerrain(i + 1, f);
+        aim.z() = GroundUnder(*terrain_.height, aim);
+        if (swing_starts) {
+          // From rest where the foot stands (after a reset mid-swing, over the swing's remaining time).
+          ft.swing.Start(ft.p_W, t, aim, ft.touchdown_time, settings_.swing_clearance);
+        } else if (aim != ft.swing.target_p_W || ft.touchdown_time != ft.swing.touchdown_time) {
+          // Re-aimed (a new plan, a gait change, the moving hip): continue from where the foot is.
+          ft.swing.Reaim(t, aim, ft.touchdown_time);
+        }
+        ft.p_W = ft.swing.Position(t);
       }
       feet_W_[Z(i)][Z(f)] = ft.p_W;
       contacts_[Z(i)][Z(f)] = c;

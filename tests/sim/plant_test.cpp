@@ -291,6 +291,176 @@ TEST(SwingSpline, StartsAndEndsAtItsPointsWithTheClearanceAtTheApex) {
   }
 }
 
+// The budgeted measure is the impulse over the last budget_window only: a plan that pulls on the
+// ground has all of its stance force cut, window after window, and the window empties once the plan
+// is sensible again.
+TEST(Plant, FrictionCutWindowHoldsTheLastWindowsImpulseOfAPlanThatPullsOnTheGround) {
+  const TeamDescription team = TwoRobotTeam();
+  PlantSettings settings;
+  settings.budget_window = 0.05;  // 50 steps at 1 kHz
+  SrbdPlant plant(team, Terrain{}, {GaitSchedule(Gait::Stand()), GaitSchedule(Gait::Stand())}, settings);
+  TeamState x;
+  std::vector<std::array<Vec3, kNumFeet>> feet;
+  TeamInput good;
+  Standing(team, x, feet, good);
+  plant.Reset(x, feet);
+  TeamInput pulling = good;
+  for (auto& f : pulling[1].f_W) f = Vec3(0.0, 0.0, -40.0);  // robot 2 pulls on the ground: polar cone, all cut
+  const double h = plant.dt();
+  const double per_step = 4 * 40.0 * h;  // [N s]
+  for (int k = 0; k < 30; ++k) plant.Step(good);
+  EXPECT_EQ(plant.friction_removed_window(), 0.0);
+  for (int k = 1; k <= 80; ++k) {
+    plant.Step(pulling);
+    EXPECT_NEAR(plant.friction_removed_window(), std::min(k, 50) * per_step, 1e-9) << "step " << k;
+  }
+  EXPECT_NEAR(plant.friction_removed_window_peak(), 50 * per_step, 1e-9);
+  EXPECT_NEAR(plant.friction_removed_window_peak_time(), (30 + 50) * h, 1e-12);  // first full window
+  for (int k = 1; k <= 50; ++k) plant.Step(good);
+  EXPECT_NEAR(plant.friction_removed_window(), 0.0, 1e-12);
+  EXPECT_NEAR(plant.friction_removed_impulse(), 80 * per_step, 1e-9);  // the run total keeps it all
+  EXPECT_NEAR(plant.friction_removed_window_peak(), 50 * per_step, 1e-9);
+  EXPECT_DOUBLE_EQ(plant.swing_force_window_peak(), 0.0);
+  // Through the check: 8 N s over 0.05 s is 160 N, 19 % of this team's 852 N weight.
+  FailureThresholds th;
+  th.budget_window = settings.budget_window;
+  FailureReport report;
+  report.fired.fill(false);
+  const double weight = TeamWeight(team);
+  CheckBudgets(th, weight, plant.time(), plant.friction_removed_window_peak(), 0.0, report);
+  ASSERT_TRUE(report.fired[static_cast<size_t>(FailureCheck::kFrictionCutoff)]);
+  const FailureEvent& e = report.event[static_cast<size_t>(FailureCheck::kFrictionCutoff)];
+  EXPECT_NEAR(e.value, 50 * per_step, 1e-9);
+  EXPECT_NEAR(e.limit, th.friction_cutoff_budget * weight * th.budget_window, 1e-12);
+  EXPECT_FALSE(report.fired[static_cast<size_t>(FailureCheck::kSwingForceDropped)]);
+}
+
+// A plan that leans on a swinging foot: its force is dropped and counted in the swing window; the
+// same plan with nothing on swing feet drops nothing.
+TEST(Plant, SwingForceWindowCountsOnlyForceOnFeetInSwing) {
+  const TeamDescription team = TwoRobotTeam();
+  const GaitSchedule trot(Gait::Trot(0.5, 0.6));
+  SrbdPlant plant(team, Terrain{}, {trot, trot});
+  TeamState x;
+  std::vector<std::array<Vec3, kNumFeet>> feet;
+  TeamInput u;
+  Standing(team, x, feet, u);
+  plant.Reset(x, feet);
+  double expected_total = 0.0;
+  for (int k = 0; k < 600; ++k) {
+    TeamInput plan = u;
+    for (size_t i = 0; i < 2; ++i) {
+      for (size_t f = 0; f < kNumFeet; ++f) {
+        if (!plant.contacts()[i][f]) plan[i].f_W[f].setZero();  // a sensible plan
+      }
+    }
+    plant.Step(plan);
+    EXPECT_EQ(plant.swing_force_window(), 0.0);
+  }
+  EXPECT_EQ(plant.swing_force_window_peak(), 0.0);
+  // Now lean on every foot whatever the gait says: over any full window 40 % of the time each foot
+  // is in swing (duty 0.6), so the window holds about 0.4 * 8 feet * |f| * window.
+  TeamInput leaning = u;
+  for (auto& ui : leaning) ui.f_W.fill(Vec3(0.0, 0.0, 100.0));
+  for (int k = 0; k < 500; ++k) {
+    for (size_t i = 0; i < 2; ++i) {
+      for (size_t f = 0; f < kNumFeet; ++f) expected_total += plant.contacts()[i][f] ? 0.0 : 100.0 * plant.dt();
+    }
+    plant.Step(leaning);
+  }
+  EXPECT_NEAR(plant.swing_force_impulse(), expected_total, 1e-9);
+  EXPECT_GT(plant.swing_force_window_peak(), 0.3 * 8 * 100.0 * 0.1);
+  EXPECT_LE(plant.swing_force_window_peak(), 8 * 100.0 * 0.1 + 1e-9);
+  FailureThresholds th;
+  FailureReport report;
+  report.fired.fill(false);
+  CheckBudgets(th, TeamWeight(team), plant.time(), 0.0, plant.swing_force_window(), report);
+  EXPECT_TRUE(report.fired[static_cast<size_t>(FailureCheck::kSwingForceDropped)]);
+  EXPECT_EQ(report.event[static_cast<size_t>(FailureCheck::kSwingForceDropped)].body, -1);  // the team
+}
+
+// Re-aimed mid-swing: the foot continues from where it is, at the speed it has, and lands on the
+// last target; it never jumps to the new spline.
+TEST(SwingTrajectory, ReaimKeepsPositionAndVelocityAndLandsOnTheTarget) {
+  SwingTrajectory s;
+  const Vec3 a(0.0, 0.0, 0.0), b(0.3, 0.1, 0.0), c(-0.2, 0.4, 0.1);
+  s.Start(a, 1.0, b, 1.2, 0.08);
+  EXPECT_EQ(s.Position(1.0), a);
+  EXPECT_LT(s.Velocity(1.0).norm(), 1e-12);
+  EXPECT_LT((s.Position(1.1) - SwingFootPosition(a, b, 0.5, 0.08)).norm(), 1e-15);  // the plain spline
+  // Velocity is the derivative of Position (central differences).
+  for (double t : {1.03, 1.1, 1.17}) {
+    const Vec3 fd = (s.Position(t + 1e-6) - s.Position(t - 1e-6)) / 2e-6;
+    EXPECT_LT((s.Velocity(t) - fd).norm(), 1e-6) << t;
+  }
+  const Vec3 p = s.Position(1.08), v = s.Velocity(1.08);
+  s.Reaim(1.08, c, 1.25);
+  EXPECT_LT((s.Position(1.08) - p).norm(), 1e-15);
+  EXPECT_LT((s.Velocity(1.08) - v).norm(), 1e-12);
+  for (double t : {1.09, 1.15, 1.22}) {
+    const Vec3 fd = (s.Position(t + 1e-6) - s.Position(t - 1e-6)) / 2e-6;
+    EXPECT_LT((s.Velocity(t) - fd).norm(), 1e-6) << t;
+  }
+  EXPECT_LT((s.Position(1.25) - c).norm(), 1e-12);
+  EXPECT_LT(s.Velocity(1.25).norm(), 1e-12);
+  EXPECT_LT((s.Position(1.5) - c).norm(), 1e-12);  // late: stays on the target
+}
+
+// The plant's swing foot, re-aimed several times by 30 cm mid-swing (as a new plan can), moves less
+// per step than v_max h, v_max bounding the speed of any of the splines involved: the nominal spline's
+// horizontal speed is at most 1.5 D / T_s and its vertical 3 (clearance + dz) / T_s (SmoothStep's
+// slope is at most 1.5), and a re-aim's offset, at most the distance D between two targets (and the
+// nominal's velocity), decays over the remaining time T_r at most at 1.5 D / T_r + 1.5 D / T_s.
+// Twice their sum leaves room for the offsets of earlier re-aims. The old plant jumped by
+// SmoothStep(progress) times the change of target in one step.
+TEST(Plant, SwingFootMovesContinuouslyWhenItsTargetIsReaimedMidSwing) {
+  const TeamDescription team = TwoRobotTeam();
+  const GaitSchedule trot(Gait::Trot(0.5, 0.6));
+  PlantSettings settings;
+  SrbdPlant plant(team, Terrain{}, {trot, trot}, settings);
+  TeamState x;
+  std::vector<std::array<Vec3, kNumFeet>> feet;
+  TeamInput u;
+  Standing(team, x, feet, u);
+  plant.Reset(x, feet);
+  const int foot = 1;  // RF swings first
+  const double t_lo = trot.NextLiftoff(foot, 0.0);
+  const double t_td = trot.NextTouchdown(foot, t_lo);
+  const double T_s = t_td - t_lo;
+  const Vec3 start = plant.feet_W()[0][foot];
+  const std::array<Vec3, 4> targets = {start + Vec3(0.15, 0.0, 0.0), start + Vec3(-0.15, 0.0, 0.0),
+                                       start + Vec3(0.05, 0.28, 0.0), start + Vec3(0.15, -0.1, 0.0)};
+  const std::array<double, 4> at_progress = {0.0, 0.3, 0.5, 0.65};
+  double D = 0.0;
+  for (const Vec3& p : targets) {
+    D = std::max(D, (p - start).norm());
+    for (const Vec3& q : targets) D = std::max(D, (p - q).norm());
+  }
+  const double T_r = (1.0 - at_progress.back()) * T_s;  // the shortest remaining time at a re-aim
+  const double clearance = settings.swing_clearance;
+  const double v_max = 2.0 * (1.5 * D / T_s + 3.0 * clearance / T_s + 1.5 * D / T_r + 1.5 * D / T_s);
+  const double h = plant.dt();
+  while (plant.time() < t_lo - 1e-9) plant.Step(u);
+  ASSERT_FALSE(plant.contacts()[0][foot]);
+  size_t next = 0;
+  Vec3 last = plant.feet_W()[0][foot];
+  double largest_step = 0.0;
+  while (plant.time() < t_td - 1e-9) {
+    const double progress = (plant.time() - t_lo) / T_s;
+    if (next < targets.size() && progress >= at_progress[next] - 1e-9) {
+      plant.SetTouchdownTarget(1, foot, targets[next++], t_td);
+    }
+    plant.Step(u);
+    largest_step = std::max(largest_step, (plant.feet_W()[0][foot] - last).norm());
+    last = plant.feet_W()[0][foot];
+  }
+  ASSERT_EQ(next, targets.size());
+  ASSERT_TRUE(plant.contacts()[0][foot]);
+  EXPECT_LT(largest_step, v_max * h) << "v_max " << v_max << " m/s";
+  EXPECT_LT((plant.feet_W()[0][foot] - targets.back()).norm(), 1e-12);
+  EXPECT_FALSE(plant.feet()[0][foot].last_landing_fallback);
+}
+
 TEST(Plant, StepAndChecksDoNotAllocate) {
   CARAVAN_REQUIRE_ALLOCATION_COUNTING();
   const TeamDescription team = TwoRobotTeam();
@@ -310,6 +480,9 @@ TEST(Plant, StepAndChecksDoNotAllocate) {
   for (int k = 0; k < 1000; ++k) {
     CheckFailures(plant.team(), plant.terrain(), thresholds, plant.time(), plant.state(), plant.feet_W(),
                   plant.contacts(), report);
+    CheckBudgets(thresholds, 1000.0, plant.time(), plant.friction_removed_window(), plant.swing_force_window(),
+                 report);
+    plant.SetTouchdownTarget(1, 1, Vec3(0.5 + 0.01 * (k % 7), 0.1, 0.0), plant.gaits()[0].NextTouchdown(1, plant.time()));
     plant.SetTouchdownTarget(1, 0, Vec3(0.5, 0.1, 0.0), plant.time() + 0.1);
     plant.Step(u);
   }
