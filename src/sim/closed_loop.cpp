@@ -30,6 +30,11 @@ SimulationConfig Validated(SimulationConfig config) {
     // weld are the real ones, checked by fallen and grasp_torn. Counted, never fatal there.
     config.failures.fatal[static_cast<size_t>(FailureCheck::kGripLost)] = false;
     config.failures.fatal[static_cast<size_t>(FailureCheck::kLegOverextension)] = false;
+    // The cut budgets are the single-rigid-body plant's (issue 10): there a cut force is simply gone.
+    // The full-body plant's swing_force_impulse also holds feet that lost the ground, which its
+    // whole-body controller handles; counted, never fatal, there.
+    config.failures.fatal[static_cast<size_t>(FailureCheck::kFrictionCutoff)] = false;
+    config.failures.fatal[static_cast<size_t>(FailureCheck::kSwingForceDropped)] = false;
   }
   if (auto e = config.mpc.Validate(); !e.empty()) throw std::invalid_argument(e);
   return config;

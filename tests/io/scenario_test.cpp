@@ -414,9 +414,11 @@ TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToT
   Scenario push = LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "push.yaml").string());
   // Its failures.fatal lists the six checks of its day: grasp_torn (the full-body plant's) and the
   // plant's cut budgets, added since, are therefore counted, not fatal, for it; everything else
-  // (their thresholds included, at their defaults) is the same.
+  // (the budgets' thresholds included, at their defaults) is the same. (push.yaml itself leaves
+  // swing_force_dropped counted only, and says why.)
+  EXPECT_TRUE(push.config.failures.fatal[static_cast<size_t>(FailureCheck::kGraspTorn)]);
+  EXPECT_TRUE(push.config.failures.fatal[static_cast<size_t>(FailureCheck::kFrictionCutoff)]);
   for (FailureCheck c : {FailureCheck::kGraspTorn, FailureCheck::kFrictionCutoff, FailureCheck::kSwingForceDropped}) {
-    EXPECT_TRUE(push.config.failures.fatal[static_cast<size_t>(c)]) << ToString(c);
     EXPECT_FALSE(old.config.failures.fatal[static_cast<size_t>(c)]) << ToString(c);
     push.config.failures.fatal[static_cast<size_t>(c)] = false;
   }

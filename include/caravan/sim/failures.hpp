@@ -50,13 +50,17 @@ struct FailureThresholds {
   /// enough that a trunk falling for it drops by g/2 (0.1 s)^2 = 5 cm at most [s].
   double budget_window = 0.1;
   /// kFrictionCutoff: the impulse the friction-cone projection removes from stance forces over any
-  /// budget_window, at most this fraction of team weight x budget_window. A plan that respects (9)-(10)
-  /// loses nothing (its pyramid lies inside the cone); one that pulls on the ground or pushes
-  /// sideways beyond mu loses it all.
+  /// budget_window, at most this fraction of team weight x budget_window. A plan within (9)-(10) loses
+  /// little: the penalty (15) is soft and the pyramid (10) exceeds the cone along its diagonals, so 5 %
+  /// of the weight (a lateral 0.05 g) is allowed; a plan that pulls on the ground loses all of that
+  /// foot's force (a quarter of a trotting two-robot team's weight: 0.25).
   double friction_cutoff_budget = 0.05;
   /// kSwingForceDropped: planned force on feet the plant has in swing over any budget_window, at
-  /// most this fraction of team weight x budget_window. The plan's contact flags are sampled on its
-  /// grid, so near a lift-off it holds stance force up to one MPC interval into the plant's swing.
+  /// most this fraction of team weight x budget_window. The plan's contact flags are sampled at its
+  /// stage starts and its inputs held over each interval, so a lift-off inside an interval drops the
+  /// rest of that interval's force on the lifting feet: with the whole weight on them, half an MPC
+  /// interval (1/30 s) per window is 1/6. 0.15 stays just below it; leaning one foot of a trotting
+  /// two-robot team (a quarter of the weight) through the window is 0.25.
   double swing_force_budget = 0.15;
   /// Which checks end the run (all by default); the others are only counted.
   std::array<bool, kNumFailureChecks> fatal = {true, true, true, true, true, true, true, true, true};
