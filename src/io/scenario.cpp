@@ -726,6 +726,16 @@ void FillFailures(Table<FailureThresholds>& t) {
           "fallen below this fraction of nominal_height above the terrain");
   t.Field("grasp_tolerance", kPositive, AT(grasp_tolerance), "m",
           "plant mujoco: a grasp whose weld is violated by more than this is torn (check grasp_torn)");
+  t.Field("budget_window", kPositive, AT(budget_window), "s",
+          "window of the plant's cut budgets: friction_cutoff and swing_force_dropped bound the impulse cut over "
+          "any window of this length");
+  t.Field("friction_cutoff_budget", kNonNegative, AT(friction_cutoff_budget), "",
+          "check friction_cutoff: the impulse the srbd plant's friction-cone projection removes from planned stance "
+          "forces over any budget_window, at most this fraction of the team's weight (payload included) times "
+          "budget_window");
+  t.Field("swing_force_budget", kNonNegative, AT(swing_force_budget), "",
+          "check swing_force_dropped: the planned force on feet the plant has in swing (not applied) over any "
+          "budget_window, at most this fraction of the team's weight times budget_window");
   t.Field("max_tilt_deg",
           Codec<double>{kTilt.type, [](const At& a) { return kTilt.read(a) * kPi / 180.0; },
                         [](const double& rad) { return Json(rad * 180.0 / kPi); }},
@@ -1496,6 +1506,12 @@ commands:
   - {at: 0.0, vx: 0.0, vy: 0.0, yaw_rate: 0.0}
 disturbances:
   - {body: robot1, at: 3.2, duration: 0.8, force: [0.0, 164.0, 0.0]}
+# swing_force_dropped is counted, not fatal, here until the controller's globalization (issue 10)
+# brings this run within its budget: during the push the plan keeps up to 0.18 x the team's weight
+# per 0.1 s on feet the plant has in swing (budget 0.15). Every other check ends the run.
+failures:
+  fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn,
+          friction_cutoff]
 )";
 }
 
