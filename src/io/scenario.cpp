@@ -218,6 +218,7 @@ const auto kDuty =
     Limit(kPositive, "number in (0, 1]", "must be at most 1", [](double v) { return v <= 1.0; });
 const auto kFraction =
     Limit(kNonNegative, "number in [0, 1)", "must be below 1", [](double v) { return v < 1.0; });
+const auto kUnitClosed = Limit(kNonNegative, "number in [0, 1]", "must be at most 1", [](double v) { return v <= 1.0; });
 const auto kTilt =
     Limit(kPositive, "number in (0, 180]", "must be at most 180", [](double v) { return v <= 180.0; });
 
@@ -607,6 +608,19 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
           "hand_torque_limit (not in the paper)");
 }
 
+void FillCapturePoint(Table<CapturePointSettings>& t) {
+  t.note =
+      "Capture-point foothold references (push recovery, not in the paper): every reference foothold of a robot "
+      "moves by gain * sqrt(h / g) * e (h its nominal height, e its horizontal velocity error, blended with the "
+      "payload's), at most max_shift.";
+  t.Field("gain", kNonNegative, AT(gain), "", "k_cp: 1 puts the footholds at the capture point; 0 turns it off");
+  t.Field("payload_weight", kUnitClosed, AT(payload_weight), "",
+          "share of the payload's velocity error in e (the rest is the robot's own)");
+  t.Field("max_shift", kPositive, AT(max_shift), "m", "cap on the shift's length");
+  t.Field("use_plan", kBool, AT(use_plan), "",
+          "the velocity error of later stages from the warm-started plan (else the measured one at every stage)");
+}
+
 void FillSqp(Table<SqpSettings>& t) {
   t.Field("max_iterations", Int<int>(1, kMaxIterations), AT(max_iterations), "", "per MPC step (1: real-time iteration)");
   t.Field("max_iterations_first", Int<int>(1, kMaxIterations), AT(max_iterations_first), "", "for the first (cold) solve");
@@ -646,6 +660,7 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Map("weights", Of<FillWeights>(), AT(mpc.ocp.weights), "cost weights");
   t.Map("penalty", Of<FillPenalty>(), AT(mpc.ocp.penalty), "penalty (15) per inequality family");
   t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");
+  t.Map("capture_point", Of<FillCapturePoint>(), AT(mpc.ocp.capture_point), "capture-point foothold references");
   t.Map("sqp", Of<FillSqp>(), AT(mpc.sqp), "the SQP solver");
   t.after = [](const At& a, SimulationConfig& c) {
     if (auto e = c.mpc.Validate(); !e.empty()) a.Fail(e);

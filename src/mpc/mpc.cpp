@@ -269,6 +269,14 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     if (d.norm() > os.reference_leash) p.anchor.xy = m[0].p.head<2>() + d.normalized() * os.reference_leash;
   }
   ComputeReferences(team, ocp.terrain(), os, p.commands, time, p.anchor, ocp.references());
+  // Capture-point footholds: each stage's velocity error from the measurement (k = 0, a cold start,
+  // or use_plan off) or from the shifted warm start's prediction.
+  if (os.capture_point.gain > 0.0) {
+    for (int k = 0; k <= N; ++k) {
+      const TeamState& xk = (cold || k == 0 || !os.capture_point.use_plan) ? m : p.it.x[Z(k)];
+      ShiftFootholdsToCapturePoint(team, ocp.terrain(), os.capture_point, xk, ocp.references()[Z(k)]);
+    }
+  }
 
   if (cold) ColdStart(p, m);
   // (1b) with the measured quaternions' signs aligned to the warm start (paper §IV-A).

@@ -105,4 +105,32 @@ void ComputeReferences(const TeamDescription& team, const Terrain& terrain, cons
   }
 }
 
+Vec3 CapturePointShift(const TeamDescription& team, const CapturePointSettings& settings, int robot,
+                       const TeamState& x, const StageReference& ref) {
+  const double w = settings.payload_weight;
+  const Vec3 e_i = x[Z(robot)].v - ref.x[Z(robot)].v;
+  const Vec3 e_0 = x[0].v - ref.x[0].v;
+  const Vec3 e = (1.0 - w) * e_i + w * e_0;
+  const double g = team.gravity.norm();
+  const double h = team.robots[Z(robot - 1)].nominal_height;
+  Vec3 d(e.x(), e.y(), 0.0);
+  d *= settings.gain * std::sqrt(h / g);  // capture point offset xi - p = v sqrt(h / g) of the velocity error
+  const double len = d.norm();
+  if (len > settings.max_shift) d *= settings.max_shift / len;
+  return d;
+}
+
+void ShiftFootholdsToCapturePoint(const TeamDescription& team, const Terrain& terrain,
+                                  const CapturePointSettings& settings, const TeamState& x, StageReference& ref) {
+  if (!(settings.gain > 0.0)) return;
+  for (int i = 1; i <= team.num_robots(); ++i) {
+    const Vec3 d = CapturePointShift(team, settings, i, x, ref);
+    for (Vec3& p : ref.foothold[Z(i - 1)]) {
+      p.x() += d.x();
+      p.y() += d.y();
+      p.z() = terrain.height->Height(p.x(), p.y());
+    }
+  }
+}
+
 }  // namespace caravan

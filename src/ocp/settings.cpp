@@ -43,6 +43,10 @@ std::string OcpSettings::Validate() const {
   }
   if (!std::isfinite(reference_leash)) return "mpc.reference_leash must be finite";
   if (!(ditch_margin >= 0.0) || !std::isfinite(ditch_margin)) return "mpc.ditch_margin must be non-negative and finite";
+  const CapturePointSettings& cp = capture_point;
+  if (!(cp.gain >= 0.0) || !std::isfinite(cp.gain)) return "mpc.capture_point.gain must be non-negative and finite";
+  if (!(cp.payload_weight >= 0.0 && cp.payload_weight <= 1.0)) return "mpc.capture_point.payload_weight must lie in [0, 1]";
+  if (!(cp.max_shift > 0.0) || !std::isfinite(cp.max_shift)) return "mpc.capture_point.max_shift must be positive and finite";
   return {};
 }
 

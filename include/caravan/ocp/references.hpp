@@ -28,6 +28,19 @@ void ComputeReferences(const TeamDescription& team, const Terrain& terrain, cons
                        const CommandSchedule& commands, double t0, const PlanarPose& anchor,
                        std::vector<StageReference>& refs);
 
+/// The capture-point shift of robot `robot`'s (1..R) reference footholds (CapturePointSettings): the
+/// horizontal offset d = gain sqrt(h / g) e [m, world x y, z = 0], e the blend of the robot's and the
+/// payload's velocity errors of `x` against `ref.x`, h the robot's nominal height, g = |gravity|;
+/// |d| capped at max_shift. Zero when `x` moves as the reference does.
+Vec3 CapturePointShift(const TeamDescription& team, const CapturePointSettings& settings, int robot,
+                       const TeamState& x, const StageReference& ref);
+
+/// Moves every reference foothold of `ref` by its robot's CapturePointShift for the team state `x`
+/// estimated at that stage (size R+1), back onto the terrain. Nothing when settings.gain is 0.
+/// Allocation-free.
+void ShiftFootholdsToCapturePoint(const TeamDescription& team, const Terrain& terrain,
+                                  const CapturePointSettings& settings, const TeamState& x, StageReference& ref);
+
 /// (14a)-(14c): robot i's reference from the payload's.
 BodyState RobotReference(const TeamDescription& team, int robot, const BodyState& payload_ref);
 

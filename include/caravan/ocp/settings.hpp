@@ -68,6 +68,24 @@ struct ConstraintSwitches {
   bool actuator = false;
 };
 
+/// Capture-point foothold references (not in the paper; issue 10, push recovery): every reference
+/// foothold of robot i at stage k moves horizontally by
+///   d = gain * sqrt(h_i / g) * e,  e = (1 - payload_weight) (v_i - v_i*) + payload_weight (v_0 - v_0*),
+/// the instantaneous capture point offset (Raibert's heuristic) of the velocity error e (world x, y),
+/// v_i the robot's and v_0 the payload's velocity (measured; with use_plan, the warm start's at stages
+/// k >= 1), v* their references (14b) at stage k, h_i the robot's nominal height, g gravity; its length
+/// is capped at max_shift. A push then moves the feet's references (and the landings planned towards
+/// them) in the direction the body is being pushed. gain = 0 (the default) turns it off.
+struct CapturePointSettings {
+  double gain = 0.0;            ///< k_cp (1: the capture point itself)
+  double payload_weight = 0.0;  ///< in [0, 1]: share of the payload's velocity error in e
+  double max_shift = 0.15;      ///< cap on |d| [m]
+  /// Stages k >= 1 take their velocity from the warm start (true) or hold the measured one (false, the
+  /// default: the warm start does not know the push and predicts it dying out, and lost the push
+  /// sweep's margin; README, push recovery).
+  bool use_plan = false;
+};
+
 struct OcpSettings {
   int horizon = 15;             ///< N
   double dt = 1.0 / 30.0;       ///< shooting interval [s]
@@ -80,6 +98,7 @@ struct OcpSettings {
   /// (11) keeps stance feet this much farther from every ditch than its half width [m] (not in the
   /// paper): room for a real foot's landing error and the rolling of its sphere in stance.
   double ditch_margin = 0.0;
+  CapturePointSettings capture_point;  ///< foothold references at the capture point (off by default)
   std::string Validate() const;  ///< empty when valid, else a message naming the field
 };
 
