@@ -354,6 +354,29 @@ TEST(Mpc, StepAllocatesNothingAfterWarmUp) {
   EXPECT_EQ(allocations, 0);
 }
 
+// The capture-point foothold references (both velocity sources) keep Step allocation-free.
+TEST(Mpc, StepWithCapturePointFootholdsAllocatesNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
+  for (bool use_plan : {false, true}) {
+    Loop l = StandingTeam(2, Gait::Trot());
+    MpcSettings settings;
+    settings.ocp.capture_point.gain = 1.0;
+    settings.ocp.capture_point.payload_weight = 0.5;
+    settings.ocp.capture_point.use_plan = use_plan;
+    Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}}, settings);
+    TeamState x = l.x;
+    Feet feet = l.feet;
+    for (int step = 0; step < 3; ++step) Advance(l, mpc.Step(step / 30.0, x, feet), x, feet);
+    long allocations = 0;
+    {
+      testing::AllocationCounter counter;
+      mpc.Step(3 / 30.0, x, feet);
+      allocations = counter.count();
+    }
+    EXPECT_EQ(allocations, 0) << "use_plan " << use_plan;
+  }
+}
+
 TEST(Mpc, NonFiniteMeasurementIsRejectedWithAStatus) {
   Loop l = StandingTeam(2, Gait::Stand());
   Mpc mpc(l.team, Terrain{}, l.gaits, {});
