@@ -38,9 +38,9 @@ commands:
   - {at: 0.0, vx: 0.4}
   - {at: 9.5, vx: 0.25}   # slower for the crawl
   - {at: 20.0, vx: 0.4}
-# friction_cutoff is counted, not fatal, here until the controller's globalization (issue 10) brings
-# this run within its budget: per 0.1 s the friction cone cuts up to 0.22 x the team's weight (budget
-# 0.05). Every other check ends the run.
+# friction_cutoff is counted, not fatal, here: per 0.1 s the friction cone cuts up to 0.065 x the
+# team's weight (budget 0.05; 0.22 before the real-time iteration's globalization). Every other check
+# ends the run.
 failures:
   fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn,
           swing_force_dropped]

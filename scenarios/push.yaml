@@ -41,9 +41,9 @@ commands:
   - {at: 0.0, vx: 0.0, vy: 0.0, yaw_rate: 0.0}
 disturbances:
   - {body: robot1, at: 3.2, duration: 0.8, force: [0.0, 164.0, 0.0]}
-# swing_force_dropped is counted, not fatal, here until the controller's globalization (issue 10)
-# brings this run within its budget: during the push the plan keeps up to 0.18 x the team's weight
-# per 0.1 s on feet the plant has in swing (budget 0.15). Every other check ends the run.
+# swing_force_dropped is counted, not fatal, here: during the push the plan keeps up to 0.19 x the
+# team's weight per 0.1 s on feet the plant has in swing (budget 0.15), a grid effect (contacts sampled
+# at the stage starts) that the controller does not yet avoid. Every other check ends the run.
 failures:
   fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn,
           friction_cutoff]

@@ -38,8 +38,8 @@ robots:
     gait: *gaits
 commands:
   - {at: 0.0, vx: 0.2}
-# The plant's cut budgets are counted, not fatal, here until the controller's globalization (issue 10)
-# brings this run within them: per 0.1 s the friction cone cuts up to 0.40 x the team's weight (budget
-# 0.05) and the swing feet drop up to 0.22 x (budget 0.15). Every other check ends the run.
+# The plant's cut budgets are counted, not fatal, here: per 0.1 s the friction cone cuts up to 0.09 x
+# the team's weight (budget 0.05; 0.40 before the real-time iteration's globalization) and the swing
+# feet drop up to 0.19 x (budget 0.15). Every other check ends the run.
 failures:
   fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn]
