@@ -250,6 +250,7 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
                      {"tolerance", tol},
                      {"over_tolerance_steps", s.plan_over_tolerance_steps},
                      {"over_tolerance_fraction", static_cast<double>(s.plan_over_tolerance_steps) / steps},
+                     {"over_tolerance_reported_success", s.plan_over_tolerance_successes},
                      {"cost_median", s.plan_cost_median},
                      {"cost_max", s.plan_cost_max},
                      {"cost_outlier_factor", RunSummary::kCostOutlierFactor},

@@ -315,6 +315,7 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     stats_.used_previous_plan = true;
     ocp.Violations(p.it, stats_.max_violation.data());
     stats_.over_tolerance = p.settings.sqp.tolerance.FirstExceeded(stats_.max_violation);
+    stats_.cost = ocp.Cost(p.it);  // of the returned (previous) plan
   }
   p.initialized = true;
   p.stepped = true;

@@ -191,10 +191,14 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       solve_ms_.push_back(ms);
       ++sum.status_counts[Z(static_cast<int>(stats.status))];
       if (stats.used_previous_plan) ++sum.used_previous_plan;
-      plan_costs_.push_back(stats.cost);
-      if (stats.over_tolerance != ConstraintKind::kCount) ++sum.plan_over_tolerance_steps;
-      for (int c = 0; c < kNumConstraintKinds; ++c) {
-        sum.plan_violation_max[Z(c)] = std::max(sum.plan_violation_max[Z(c)], stats.max_violation[Z(c)]);
+      // A rejected call (invalid time or input) solved nothing and reports no plan quality.
+      if (stats.status != SqpStatus::kInvalidTime && stats.status != SqpStatus::kInvalidInput) {
+        plan_costs_.push_back(stats.cost);
+        if (stats.over_tolerance != ConstraintKind::kCount) ++sum.plan_over_tolerance_steps;
+        if (stats.over_tolerance != ConstraintKind::kCount && Succeeded(stats.status)) ++sum.plan_over_tolerance_successes;
+        for (int c = 0; c < kNumConstraintKinds; ++c) {
+          sum.plan_violation_max[Z(c)] = std::max(sum.plan_violation_max[Z(c)], stats.max_violation[Z(c)]);
+        }
       }
       if (observer) observer->OnMpcStep(MpcStepView{t, plan, stats, ms});
       ++mpc_index;

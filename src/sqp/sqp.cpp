@@ -125,6 +125,7 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
     // A non-finite entry of the QP is reported by the back-end (OcpQpSolver's contract), which reads
     // every entry anyway; checking it here as well cost a second pass over the QP.
     if (!std::isfinite(cost)) {
+      if (extra) break;  // keep the last accepted iterate (its merit was finite)
       stats.status = SqpStatus::kNonFinite;
       return stats;
     }
@@ -136,7 +137,7 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
       stats.qp_dense_fallbacks += riccati->last_dense_fallbacks();
     }
     if (!Succeeded(qs)) {
-      if (extra) break;  // keep the plan of the regular iterations
+      if (extra) break;  // keep the last accepted iterate
       stats.status = qs == QpStatus::kNonFinite ? SqpStatus::kNonFinite : SqpStatus::kQpFailed;
       return stats;
     }
@@ -192,7 +193,7 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
     stats.time_line_search_ms += Ms(t2, Clock::now());
     stats.iterations = iter + 1;
     if (!accepted) {
-      if (extra) break;  // the plan of the regular iterations stands, over tolerance
+      if (extra) break;  // the last accepted iterate stands, over tolerance
       stats.status = SqpStatus::kLineSearchFailed;
       stats.cost = cost;
       stats.merit = merit0;

@@ -63,6 +63,7 @@ void ExpectPlansWithinTolerance(const RunSummary& s, const std::string& name) {
   ASSERT_GT(s.mpc_steps, 0);
   EXPECT_LE(static_cast<double>(s.plan_over_tolerance_steps), 0.01 * static_cast<double>(s.mpc_steps))
       << name << ": " << s.plan_over_tolerance_steps << " of " << s.mpc_steps << " plans over a tolerance";
+  EXPECT_EQ(s.plan_over_tolerance_successes, 0) << name << ": plans over a tolerance reported as a success";
   EXPECT_LE(s.status_counts[static_cast<size_t>(SqpStatus::kOverTolerance)], s.plan_over_tolerance_steps) << name;
   std::printf("%s: %ld of %ld plans over a tolerance; unilateral %.2f N, friction %.2f N at most; %ld plans above "
               "1000x the median cost\n",

@@ -54,12 +54,17 @@ MpcSettings TrotSettings(int extra_iterations) {
   return s;
 }
 
-TEST(Globalization, ReportedForceViolationsAreThePlansOwnInNewtons) {
+// Without extra iterations (where some plans break the cone) and with the default ones (where the
+// reported violations are those of the iterate the extra iterations end on).
+class ReportedViolations : public ::testing::TestWithParam<int> {};
+
+TEST_P(ReportedViolations, AreThePlansOwnInNewtons) {
   KickedTrot run;
   StandingPair& p = run.pair;
-  const MpcSettings settings = TrotSettings(0);
+  const MpcSettings settings = TrotSettings(GetParam());
   Mpc mpc(p.team, Terrain{}, p.Gaits(Gait::Trot()), {}, settings);
   double largest = 0.0;
+  int extra = 0;
   for (int n = 0; n < run.steps; ++n) {
     if (n == run.kick_step) p.x[1].v.y() += run.kick;
     const MpcPlan& plan = mpc.Step(n * settings.ocp.dt, p.x, p.feet);
@@ -68,11 +73,18 @@ TEST(Globalization, ReportedForceViolationsAreThePlansOwnInNewtons) {
     EXPECT_NEAR(Violation(s, ConstraintKind::kUnilateral), v.unilateral, 1e-9 * (1.0 + v.unilateral)) << n;
     EXPECT_NEAR(Violation(s, ConstraintKind::kFriction), v.friction, 1e-9 * (1.0 + v.friction)) << n;
     largest = std::max({largest, v.unilateral, v.friction});
+    extra += s.extra_iterations;
     testing::AdvanceAlongPlan(p.team, plan, p.x, p.feet);
   }
-  // The comparison meant something: some plan did break the cone or pull.
-  EXPECT_GT(largest, Tolerance(settings, ConstraintKind::kFriction));
+  // The comparison meant something: without extra iterations some plan broke the cone or pulled;
+  // with them, the extra iterations ran.
+  if (GetParam() == 0) {
+    EXPECT_GT(largest, Tolerance(settings, ConstraintKind::kFriction));
+  } else {
+    EXPECT_GT(extra, 0);
+  }
 }
+INSTANTIATE_TEST_SUITE_P(Globalization, ReportedViolations, ::testing::Values(0, MpcSettings{}.sqp.max_extra_iterations));
 
 TEST(Globalization, APlanOverAToleranceIsNotASuccessAndTheExtraIterationsBringItBack) {
   // Both controllers see the same measurements: those of the plant driven by the one without extra

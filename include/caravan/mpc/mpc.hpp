@@ -68,7 +68,7 @@ struct MpcStats {
   /// The first kind over its tolerance (SqpSettings::tolerance) in the returned plan, kCount when none;
   /// then status is kOverTolerance (or a failure status).
   ConstraintKind over_tolerance = ConstraintKind::kCount;
-  int extra_iterations = 0;  ///< SQP iterations beyond the budget, run because the plan was over tolerance
+  int extra_iterations = 0;  ///< accepted SQP steps beyond the budget, taken because the plan was over tolerance
   double time_derivatives_ms = 0.0;
   double time_qp_ms = 0.0;
   double time_line_search_ms = 0.0;

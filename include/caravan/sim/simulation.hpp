@@ -166,6 +166,8 @@ struct RunSummary {
   /// plans' cost: median, max, and the steps above kCostOutlierFactor times the median.
   std::array<double, kNumConstraintKinds> plan_violation_max{};
   long plan_over_tolerance_steps = 0;
+  /// Steps whose plan was over a tolerance yet whose status said success (0 unless a bug).
+  long plan_over_tolerance_successes = 0;
   double plan_cost_median = 0.0;
   double plan_cost_max = 0.0;
   long plan_cost_outlier_steps = 0;

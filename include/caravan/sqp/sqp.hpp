@@ -34,7 +34,8 @@ inline bool Succeeded(SqpStatus s) { return s == SqpStatus::kConverged || s == S
 /// Largest violation of each constraint kind that a plan may have and still be a success, in the
 /// kind's units (ConstraintKind): [m] for reach, ditches, regions, (6) and (7); [N] for (9) and (10);
 /// [N m] for the actuator limits; for the dynamics defects (1c), the tangent state's units per
-/// shooting interval (m, rad, m/s, rad/s mixed: the largest entry). Infinity disables a kind.
+/// shooting interval (m, rad, m/s, rad/s mixed: the largest entry). A huge value disables a kind
+/// (the dynamics' default, 1e6: a real-time plan carries one Gauss-Newton step's linearization error).
 struct ConstraintTolerances {
   std::array<double, kNumConstraintKinds> value = Defaults();
   double& operator[](ConstraintKind kind) { return value[static_cast<size_t>(kind)]; }
@@ -81,7 +82,7 @@ struct SqpStats {
   double merit = 0.0;
   double step_norm = 0.0;
   double alpha = 1.0;
-  int extra_iterations = 0;  ///< iterations run beyond the budget because the plan was over tolerance
+  int extra_iterations = 0;  ///< accepted steps beyond the budget, taken because the plan was over tolerance
   /// Largest violation per ConstraintKind at the returned iterate, in the kind's units.
   std::array<double, kNumConstraintKinds> max_violation{};
   /// The first kind over its tolerance at the returned iterate (kCount when none).
@@ -102,7 +103,8 @@ class SqpSolver {
   void Setup(const OcpProblem& problem, const SqpSettings& settings);
   /// Runs up to `max_iterations` iterations from `it` (x_0 already set to the measured state).
   /// With `line_search` false every iteration takes the full QP step (classic real-time iteration).
-  /// Then, while the plan is over tolerance, up to max_extra_iterations more with the line search.
+  /// Then, while the plan is over tolerance, up to max_extra_iterations more (see SqpSettings); a plan
+  /// that converged over tolerance gets none (its step is below step_tolerance).
   /// The returned stats hold the plan's violations per kind.
   SqpStats Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search = true);
   /// The QP built at the last linearization (for export and tests).
