@@ -255,6 +255,11 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
                      {"cost_max", s.plan_cost_max},
                      {"cost_outlier_factor", RunSummary::kCostOutlierFactor},
                      {"cost_outlier_steps", s.plan_cost_outlier_steps}};
+    Json hands = Json::array();
+    for (const RunSummary::HandWrenchPeak& h : s.hand_wrench_peak) {
+      hands.push_back(Json{{"max_force_N", h.force}, {"max_torque_Nm", h.torque}});
+    }
+    j["hand_wrench"] = hands;  // [robot-1]
   }
   j["plant"] = s.plant;
   if (s.full_body) {

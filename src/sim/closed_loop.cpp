@@ -147,6 +147,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   plant_->Reset(x0, feet0);
   solve_ms_.clear();
   plan_costs_.clear();
+  sum.hand_wrench_peak.assign(plant_->applied().size(), RunSummary::HandWrenchPeak{});
 
   const long last_step = std::lround(config_.duration * config_.plant.rate);
   const double mpc_period = 1.0 / config_.mpc_rate;
@@ -245,6 +246,11 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       }
     }
     ++sum.plant_steps;
+    for (size_t i = 0; i < sum.hand_wrench_peak.size(); ++i) {
+      const RobotInput& a = plant_->applied()[i];
+      sum.hand_wrench_peak[i].force = std::max(sum.hand_wrench_peak[i].force, a.f_h.norm());
+      sum.hand_wrench_peak[i].torque = std::max(sum.hand_wrench_peak[i].torque, a.tau_h.norm());
+    }
     if (observer) observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw});
 
     if (fatal) {

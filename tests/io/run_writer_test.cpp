@@ -183,6 +183,12 @@ assert len(rows) == 2001
 assert all(r['robot1.LF.contact'] in ('0', '1') for r in rows)
 q = [float(rows[-1]['payload.q.' + c]) for c in 'wxyz']
 assert abs(math.sqrt(sum(x * x for x in q)) - 1) < 1e-6
+# summary.json's largest hand wrench per robot is the largest of trajectory.csv's rows (and not 0).
+assert len(s['hand_wrench']) == 2
+for i, peak in enumerate(s['hand_wrench'], start=1):
+    for key, col in (('max_force_N', 'f'), ('max_torque_Nm', 'tau')):
+        m = max(math.sqrt(sum(float(r['robot%d.hand.%s.%s' % (i, col, c)]) ** 2 for c in 'xyz')) for r in rows)
+        assert m > 0 and abs(peak[key] - m) <= 1e-6 * m, (i, key, peak[key], m)
 )";
   const std::string cmd = "python3 " + script.string() + " " + dir.string();
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;

@@ -172,6 +172,13 @@ struct RunSummary {
   double plan_cost_max = 0.0;
   long plan_cost_outlier_steps = 0;
   static constexpr double kCostOutlierFactor = 1000.0;
+  /// Largest hand wrench each robot's hand applied over the run, as trajectory.csv's robot<i>.hand.f
+  /// and .hand.tau (srbd: the plan's; mujoco: the weld's measured wrench): |f_h| [N], |tau_h| [N m].
+  struct HandWrenchPeak {
+    double force = 0.0;
+    double torque = 0.0;
+  };
+  std::vector<HandWrenchPeak> hand_wrench_peak;  ///< [robot-1]
   Vec3 payload_final_position = Vec3::Zero();  ///< [m]
   std::string plant = "srbd";                  ///< Plant::Kind()
   /// The full-body plant's counters at the end (saturation, slip, grasp wrench); unset for srbd.
