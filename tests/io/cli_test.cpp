@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "testing/cli.hpp"
 #include "testing/scratch_dir.hpp"
 
 namespace {
@@ -31,29 +32,12 @@ const fs::path kScratchRoot = caravan::testing::AddScratchRoot("caravan_cli_test
 using caravan::testing::ReadFile;
 using caravan::testing::TestScenario;
 
-const fs::path kCli = fs::path(CARAVAN_BINARY_DIR) / "apps" / "caravan";
-
-struct Result {
-  int exit_code = -1;
-  std::string out;  // stdout and stderr
-};
+const fs::path kCli = caravan::testing::CaravanBinary();
+using Result = caravan::testing::CliResult;
+using caravan::testing::RunCli;
 
 // A path in the scratch folder where nothing exists yet: the tool creates the run folder itself.
 fs::path FreshDir(const std::string& name) { return caravan::testing::VacantPath(kScratchRoot, name); }
-
-Result RunCli(const std::vector<std::string>& args) {
-  std::string cmd = kCli.string();
-  for (const auto& a : args) cmd += " '" + a + "'";
-  cmd += " 2>&1";
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
 
 class Cli : public ::testing::Test {
  protected:

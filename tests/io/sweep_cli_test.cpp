@@ -16,6 +16,7 @@
 #include <chrono>
 #include <vector>
 
+#include "testing/cli.hpp"
 #include "testing/scratch_dir.hpp"
 
 namespace {
@@ -26,29 +27,10 @@ const fs::path kScratchRoot = caravan::testing::AddScratchRoot("caravan_sweep_cl
 using caravan::testing::ReadFile;
 using caravan::testing::TestScenario;
 
-const fs::path kCli = fs::path(CARAVAN_BINARY_DIR) / "apps" / "caravan";
-
-struct Result {
-  int exit_code = -1;
-  std::string out;  // stdout and stderr
-};
-
-Result RunShell(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) r.out.append(buf, n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-Result RunCli(const std::vector<std::string>& args) {
-  std::string cmd = kCli.string();
-  for (const auto& a : args) cmd += " '" + a + "'";
-  return RunShell(cmd);
-}
+const fs::path kCli = caravan::testing::CaravanBinary();
+using Result = caravan::testing::CliResult;
+using caravan::testing::RunCli;
+using caravan::testing::RunShell;
 
 fs::path Vacant(const std::string& name) { return caravan::testing::VacantPath(kScratchRoot, name); }
 
