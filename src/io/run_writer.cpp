@@ -165,6 +165,7 @@ std::vector<std::string> MpcColumns(const SimulationConfig& config) {
   }
   cols.emplace_back("extra_iterations");
   cols.emplace_back("over_tolerance");  // the first constraint kind over its tolerance, empty when none
+  cols.emplace_back("refinements");     // QP re-solves with a predicted active set
   return cols;
 }
 
@@ -467,6 +468,7 @@ void RunWriter::OnMpcStep(const MpcStepView& view) {
   for (int k = kFirstReleaseConstraintKinds; k < kNumConstraintKinds; ++k) Put(s.max_violation[Z(k)]);
   Put(static_cast<double>(s.extra_iterations));
   PutText(s.over_tolerance == ConstraintKind::kCount ? "" : ToString(s.over_tolerance));
+  Put(static_cast<double>(s.refinements));
   EndRow(mpc_, mpc_path_, mpc_written_, mpc_failed_);
 }
 

@@ -279,6 +279,13 @@ Codec<std::string> OneOf(std::vector<std::string> names, std::string what) {
             return s;
           }};
 }
+const Codec<FrictionModel> kFrictionModel{
+    "pyramid | inner_octagon",
+    [](const At& a) {
+      const std::string s = OneOf({"pyramid", "inner_octagon"}, "friction model").read(a);
+      return s == "pyramid" ? FrictionModel::kPyramid : FrictionModel::kInnerOctagon;
+    },
+    [](const FrictionModel& m) { return Json(ToString(m)); }};
 
 template <int N>
 Codec<Eigen::Matrix<double, N, 1>> Vector(std::string type, bool positive = false) {
@@ -657,6 +664,10 @@ void FillSqp(Table<SqpSettings>& t) {
   t.Field("rti_line_search", kBool, AT(rti_line_search), "", "line search after the first solve too");
   t.Field("max_extra_iterations", Int<int>(0, kMaxIterations), AT(max_extra_iterations), "",
           "further iterations, with the line search, while the plan is over a tolerance (0: none)");
+  t.Field("active_set_refinements", Int<int>(0, kMaxIterations), AT(active_set_refinements), "",
+          "QP re-solves per iteration with the active set the step predicts (0: none)");
+  t.Field("refine_trigger", kNonNegative, AT(refine_trigger), "",
+          "re-solve when the step drives an inactive penalty above this fraction of its kind's tolerance");
   t.Map("tolerance", Of<FillTolerances>(), AT(tolerance), "largest violation per constraint kind of a successful plan");
 }
 
@@ -672,6 +683,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
   t.Field("dt", kPositive, AT(mpc.ocp.dt), "s", "shooting interval");
   t.Field("mu", kPositive, AT(mpc.ocp.mu), "", "friction coefficient of (10)");
+  t.Field("friction_model", kFrictionModel, AT(mpc.ocp.friction_model), "",
+          "(10) as the paper's 4-face pyramid (corners up to 41 % outside the plant's cone) or 8 faces inside the cone");
   t.Field("ditch_margin", kNonNegative, AT(mpc.ocp.ditch_margin), "m",
           "(11) keeps stance feet this much beyond each ditch's edge (a real foot's landing error and rolling)");
   t.Field("reference_leash", kNumber, AT(mpc.ocp.reference_leash), "m",

@@ -35,8 +35,26 @@ class GaussNewtonSink final : public ResidualSink {
   GaussNewtonSink(const PenaltyFamilies& penalty, OcpQp& qp, int k, bool terminal)
       : penalty_(penalty), qp_(qp), k_(Z(k)), terminal_(terminal) {}
 
+  /// Active-set refinement (OcpProblem::RefineCostModel): rows inactive at the linearization point
+  /// whose linear prediction h + J d under the step (dx, du) of stage k is active enter the model.
+  void Predict(const Eigen::VectorXd* dx, const Eigen::VectorXd* du, const double* trigger) {
+    dx_ = dx;
+    du_ = du;
+    trigger_ = trigger;
+  }
+  int predicted_violations = 0;  ///< rows inactive at the point, predicted above their trigger
+  /// With a prediction: the Gauss-Newton model of the cost at the step, sum w (h + J d)^2 + sum S(h + J d)
+  /// (the penalties piecewise, as they are, not as the model about the point sees them).
+  double model_at_step = 0.0;
+
   void LeastSquares(const Residual& r) override {
     cost += r.weight.dot(r.h.cwiseAbs2());
+    if (dx_) {
+      for (int row = 0; row < r.rows; ++row) {
+        const double hp = r.h(row) + Jd(r, row);
+        model_at_step += r.weight(row) * hp * hp;
+      }
+    }
     const Residual::RowVector wh = 2.0 * r.weight.cwiseProduct(r.h);
     if (r.vars == 1 && r.var[0].identity) {  // h = var - c: gradient 2 W h, Hessian 2 W on the diagonal
       const VarBlock& v = r.var[0];
@@ -59,9 +77,22 @@ class GaussNewtonSink final : public ResidualSink {
 
   void Inequality(PenaltyFamily family, const Residual& r) override {
     for (int row = 0; row < r.rows; ++row) {
-      const PenaltyValue s = Penalty(r.h(row), penalty_[family]);  // (15)
+      PenaltyValue s = Penalty(r.h(row), penalty_[family]);  // (15)
       cost += s.value;
-      if (s.d1 == 0.0 && s.d2 == 0.0) continue;
+      const double jd = dx_ ? Jd(r, row) : 0.0;
+      if (dx_) model_at_step += Penalty(r.h(row) + jd, penalty_[family]).value;
+      if (s.d1 == 0.0 && s.d2 == 0.0) {
+        if (!dx_) continue;
+        // Inactive here. Predicted h_p = h + J d: if active there, the model is the penalty's
+        // second-order expansion about h_p, written about d = 0: gradient (S'(h_p) - S''(h_p) J d) J',
+        // Hessian S''(h_p) J' J (a semi-smooth Newton step on the piecewise model).
+        const double hp = r.h(row) + jd;
+        const PenaltyValue sp = Penalty(hp, penalty_[family]);
+        if (sp.d2 == 0.0) continue;
+        if (hp > trigger_[static_cast<int>(family)]) ++predicted_violations;
+        s.d1 = sp.d1 - sp.d2 * jd;
+        s.d2 = sp.d2;
+      }
       for (int a = 0; a < r.vars; ++a) {
         const Vec3 ja = r.J[Z(a)].row(row).transpose();
         AddGradient(r.var[Z(a)], s.d1 * ja);
@@ -75,6 +106,17 @@ class GaussNewtonSink final : public ResidualSink {
   double cost = 0.0;
 
  private:
+  /// Row `row` of J d for the predicted step.
+  double Jd(const Residual& r, int row) const {
+    double jd = 0.0;
+    for (int a = 0; a < r.vars; ++a) {
+      const VarBlock& v = r.var[Z(a)];
+      if (v.input && (terminal_ || !du_)) continue;
+      const Eigen::VectorXd& d = v.input ? *du_ : *dx_;
+      for (int i = 0; i < v.size; ++i) jd += r.J[Z(a)](row, i) * d[v.offset + i];
+    }
+    return jd;
+  }
   void AddGradient(const VarBlock& v, const Vec3& g) {
     if (v.input && terminal_) return;
     Eigen::VectorXd& out = v.input ? qp_.r[k_] : qp_.q[k_];
@@ -110,6 +152,9 @@ class GaussNewtonSink final : public ResidualSink {
   OcpQp& qp_;
   size_t k_;
   bool terminal_;
+  const Eigen::VectorXd* dx_ = nullptr;
+  const Eigen::VectorXd* du_ = nullptr;
+  const double* trigger_ = nullptr;
 };
 
 /// Largest h of each inequality family (never below 0): the violation report of the same terms.
@@ -372,6 +417,29 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
     if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws_, qp);
   }
   return cost;
+}
+
+int OcpProblem::RefineCostModel(const OcpIterate& it, const OcpQpSolution& step, const double* trigger,
+                                OcpQp& qp, double* model_at_step) {
+  const int N = horizon();
+  int predicted = 0;
+  double model = 0.0;
+  for (int k = 0; k <= N; ++k) {
+    qp.Q[Z(k)].setZero();
+    qp.q[Z(k)].setZero();
+    if (k < N) {
+      qp.R[Z(k)].setZero();
+      qp.S[Z(k)].setZero();
+      qp.r[Z(k)].setZero();
+    }
+    GaussNewtonSink sink(model_.settings.penalty, qp, k, k == N);
+    sink.Predict(&step.x[Z(k)], k < N ? &step.u[Z(k)] : nullptr, trigger);
+    EvaluateTerms(model_, schedule_, it, k, ws_, sink);
+    predicted += sink.predicted_violations;
+    model += sink.model_at_step;
+  }
+  if (model_at_step) *model_at_step = model;
+  return predicted;
 }
 
 void OcpProblem::FillStructure(OcpQp& qp) const {

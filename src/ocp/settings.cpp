@@ -3,6 +3,14 @@
 #include <cmath>
 
 namespace caravan {
+
+const char* ToString(FrictionModel model) {
+  switch (model) {
+    case FrictionModel::kPyramid: return "pyramid";
+    case FrictionModel::kInnerOctagon: return "inner_octagon";
+  }
+  return "unknown";
+}
 namespace {
 bool PositiveVec(const Vec3& v) { return v.allFinite() && (v.array() > 0.0).all(); }
 }  // namespace
@@ -25,6 +33,9 @@ std::string OcpSettings::Validate() const {
   if (horizon < 1) return "mpc.horizon must be at least 1";
   if (!(dt > 0.0) || !std::isfinite(dt)) return "mpc.dt must be positive";
   if (!(mu > 0.0) || !std::isfinite(mu)) return "mpc.mu must be positive";
+  if (friction_model != FrictionModel::kPyramid && friction_model != FrictionModel::kInnerOctagon) {
+    return "mpc.friction_model must be pyramid or inner_octagon";
+  }
   const auto& w = weights;
   if (!PositiveVec(w.W_p)) return "mpc.weights.W_p must be positive";
   if (!(w.w_q > 0.0)) return "mpc.weights.w_q must be positive";

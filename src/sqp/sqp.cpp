@@ -77,6 +77,8 @@ std::string SqpSettings::Validate() const {
   if (!(backtrack > 0.0 && backtrack < 1.0)) return "mpc.sqp.backtrack must be in (0, 1)";
   if (max_backtracks < 0) return "mpc.sqp.max_backtracks must be >= 0";
   if (max_extra_iterations < 0) return "mpc.sqp.max_extra_iterations must be >= 0";
+  if (active_set_refinements < 0) return "mpc.sqp.active_set_refinements must be >= 0";
+  if (!(refine_trigger >= 0.0 && std::isfinite(refine_trigger))) return "mpc.sqp.refine_trigger must be finite and >= 0";
   for (int k = 0; k < kNumConstraintKinds; ++k) {
     if (!(tolerance.value[static_cast<size_t>(k)] > 0.0)) {
       return std::string("mpc.sqp.tolerance.") + ToString(static_cast<ConstraintKind>(k)) + " must be positive";
@@ -107,6 +109,74 @@ void SqpSolver::Setup(const OcpProblem& problem, const SqpSettings& settings) {
     riccati->SetSparsity(structure);
   }
   nu_ = settings.merit_equality_weight;
+  for (int f = 0; f < kNumPenaltyFamilies; ++f) {
+    refine_trigger_[static_cast<size_t>(f)] = settings.refine_trigger * settings.tolerance[KindOf(static_cast<PenaltyFamily>(f))];
+  }
+  best_step_.Resize(problem.dims());
+  plain_step_.Resize(problem.dims());
+  gradient_q_ = qp_.q;
+  gradient_r_ = qp_.r;
+}
+
+void SqpSolver::CopyStep(const OcpQpSolution& from, OcpQpSolution& to) {
+  // Element-wise: the sizes match, so nothing is allocated.
+  for (size_t k = 0; k < from.x.size(); ++k) to.x[k] = from.x[k];
+  for (size_t k = 0; k < from.u.size(); ++k) to.u[k] = from.u[k];
+  for (size_t k = 0; k < from.lam.size(); ++k) to.lam[k] = from.lam[k];
+}
+
+void SqpSolver::KeepGradient(int N) {
+  for (int k = 0; k <= N; ++k) gradient_q_[static_cast<size_t>(k)] = qp_.q[static_cast<size_t>(k)];
+  for (int k = 0; k < N; ++k) gradient_r_[static_cast<size_t>(k)] = qp_.r[static_cast<size_t>(k)];
+}
+
+double SqpSolver::Slope(bool kept_gradient, int N) const {
+  const std::vector<Eigen::VectorXd>& q = kept_gradient ? gradient_q_ : qp_.q;
+  const std::vector<Eigen::VectorXd>& r = kept_gradient ? gradient_r_ : qp_.r;
+  double slope = 0.0;
+  for (int k = 0; k < N; ++k) slope += r[static_cast<size_t>(k)].dot(step_.u[static_cast<size_t>(k)]);
+  for (int k = 0; k <= N; ++k) slope += q[static_cast<size_t>(k)].dot(step_.x[static_cast<size_t>(k)]);
+  return slope;
+}
+
+void SqpSolver::RefineStep(OcpProblem& problem, const OcpIterate& it, SqpStats& stats) {
+  // While the step drives a penalty the model could not see (inactive at the linearization point)
+  // above its trigger, solve again with the predicted active set. Each re-solve must lower the
+  // Gauss-Newton model with the penalties as they are at the step (piecewise); one that does not is
+  // undone, and so is one whose QP fails.
+  const int refinements = settings_.active_set_refinements;
+  double best_model = std::numeric_limits<double>::infinity();
+  for (int solves = 0;;) {
+    const auto r0 = Clock::now();
+    double model = 0.0;
+    const int predicted = problem.RefineCostModel(it, step_, refine_trigger_.data(), qp_, &model);
+    const auto r1 = Clock::now();
+    stats.time_derivatives_ms += Ms(r0, r1);
+    if (solves > 0 && !(model < best_model)) {
+      CopyStep(best_step_, step_);
+      --stats.refinements;
+      return;
+    }
+    if (predicted == 0 || solves == refinements) return;
+    CopyStep(step_, best_step_);
+    best_model = model;
+    const QpStatus rs = qp_solver_->Solve(qp_, step_);
+    ++solves;
+    ++stats.refinements;
+    stats.time_qp_ms += Ms(r1, Clock::now());
+    CountFallbacks(stats);
+    if (!Succeeded(rs)) {
+      CopyStep(best_step_, step_);
+      --stats.refinements;
+      return;
+    }
+  }
+}
+
+void SqpSolver::CountFallbacks(SqpStats& stats) const {
+  if (const auto* riccati = dynamic_cast<const RiccatiSolver*>(qp_solver_.get())) {
+    stats.qp_dense_fallbacks += riccati->last_dense_fallbacks();
+  }
 }
 
 SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search) {
@@ -129,36 +199,39 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
       stats.status = SqpStatus::kNonFinite;
       return stats;
     }
-    const QpStatus qs = qp_solver_->Solve(qp_, step_);
-    const auto t2 = Clock::now();
+    QpStatus qs = qp_solver_->Solve(qp_, step_);
+    auto t2 = Clock::now();
     stats.time_qp_ms += Ms(t1, t2);
-    stats.qp_status = qs;
-    if (auto* riccati = dynamic_cast<RiccatiSolver*>(qp_solver_.get())) {
-      stats.qp_dense_fallbacks += riccati->last_dense_fallbacks();
+    CountFallbacks(stats);
+    // Active-set refinement (RefineStep) in every extra iteration: they are there to restore the
+    // tolerances, which the penalties the model cannot see break (measured on the shipped scenarios:
+    // better than refining only a rejected full step, as the line search below does otherwise). The
+    // merit's slope needs the cost's own gradient, kept aside first.
+    bool refined = false;  // the QP's cost blocks were refined, the gradient kept aside
+    if (extra && Succeeded(qs) && settings_.active_set_refinements > 0) {
+      KeepGradient(N);
+      refined = true;
+      RefineStep(problem, it, stats);
     }
+    stats.qp_status = qs;
     if (!Succeeded(qs)) {
       if (extra) break;  // keep the last accepted iterate
       stats.status = qs == QpStatus::kNonFinite ? SqpStatus::kNonFinite : SqpStatus::kQpFailed;
       return stats;
     }
-
     // Merit: cost + nu |defects|_1 (the defects are the QP's b). nu exceeds the multipliers so the
     // QP step is a descent direction of the exact-penalty merit function.
-    double defect_l1 = 0.0, defect_max = 0.0, lam_max = 0.0, step_max = 0.0, slope = 0.0;
+    double defect_l1 = 0.0, defect_max = 0.0, lam_max = 0.0, step_max = 0.0;
     for (int k = 0; k < N; ++k) {
       defect_l1 += qp_.b[static_cast<size_t>(k)].lpNorm<1>();
       defect_max = std::max(defect_max, qp_.b[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
       lam_max = std::max(lam_max, step_.lam[static_cast<size_t>(k + 1)].lpNorm<Eigen::Infinity>());
       step_max = std::max(step_max, step_.u[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
-      slope += qp_.r[static_cast<size_t>(k)].dot(step_.u[static_cast<size_t>(k)]);
     }
-    for (int k = 0; k <= N; ++k) {
-      step_max = std::max(step_max, step_.x[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
-      slope += qp_.q[static_cast<size_t>(k)].dot(step_.x[static_cast<size_t>(k)]);
-    }
+    for (int k = 0; k <= N; ++k) step_max = std::max(step_max, step_.x[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
     nu_ = std::max(nu_, 2.0 * lam_max);
     const double merit0 = cost + nu_ * defect_l1;
-    const double directional = slope - nu_ * defect_l1;
+    double directional = Slope(refined, N) - nu_ * defect_l1;
     stats.step_norm = step_max;
     if (step_max < settings_.step_tolerance && defect_max < settings_.constraint_tolerance) {
       stats.iterations = iter + 1;
@@ -178,10 +251,41 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
         accepted = true;
         break;
       }
+      // A rejected full step of a line-search iteration (the cold solve) may have run into a penalty
+      // the model did not see: the refined step replaces it when its own full step has the lower
+      // merit (else the plain one is kept and backtracked as before).
+      if (bt == 0 && !refined && settings_.active_set_refinements > 0) {
+        KeepGradient(N);
+        refined = true;
+        CopyStep(step_, plain_step_);
+        const int before = stats.refinements;
+        RefineStep(problem, it, stats);
+        if (stats.refinements > before) {
+          problem.Retract(it, step_, 1.0, trial_);
+          double l1r = 0.0, mxr = 0.0;
+          problem.Defects(trial_, l1r, mxr);
+          const double merit_r = problem.Cost(trial_) + nu_ * l1r;
+          if (std::isfinite(merit_r) && (!std::isfinite(merit) || merit_r < merit)) {
+            merit = merit_r;
+            l1 = l1r;
+            directional = Slope(true, N) - nu_ * defect_l1;
+            if (merit <= merit0 + settings_.armijo * std::min(directional, 0.0)) {
+              accepted = true;
+              break;
+            }
+          } else {
+            stats.refinements = before;
+            CopyStep(plain_step_, step_);
+            problem.Retract(it, step_, 1.0, trial_);
+          }
+        }
+      }
       // An extra iteration is there to restore the tolerances: a step that cuts the worst excess
-      // over them by kFilterDecrease (halves it) is accepted as progress (a filter's feasibility entry) even when the
-      // merit, dominated by the stiff penalties' multipliers in the defect weight, went up.
-      if (extra && std::isfinite(merit)) {
+      // over them by kFilterDecrease (halves it) is accepted as progress (a filter's feasibility
+      // entry) even when the merit, dominated by the stiff penalties, went up.
+      // The dynamics defects may not grow on that path: a plan that meets the tolerances by
+      // leaving its dynamics is worse, not better (measured: defects of 1.8 on the push).
+      if (extra && std::isfinite(merit) && l1 <= defect_l1) {
         problem.Violations(trial_, trial_violation_.data());
         if (settings_.tolerance.Excess(trial_violation_) <= kFilterDecrease * settings_.tolerance.Excess(stats.max_violation)) {
           accepted = true;

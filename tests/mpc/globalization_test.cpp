@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "caravan/mpc/mpc.hpp"
 #include "testing/mpc_loop.hpp"
@@ -18,8 +19,8 @@ double Tolerance(const MpcSettings& s, ConstraintKind k) { return s.sqp.toleranc
 double Violation(const MpcStats& s, ConstraintKind k) { return s.max_violation[static_cast<size_t>(k)]; }
 
 // (9) and (10) recomputed from the plan's public outputs on flat ground: the largest pull -f_z and
-// the largest max(|f_x|, |f_y|) - mu f_z over the stance feet of stages 0..N-1, floored at 0 as the
-// report is.
+// the largest face of the inner octagon (the default FrictionModel), max_j f . d_j - mu cos(pi/8) f_z
+// with d_j every 45 degrees from x, over the stance feet of stages 0..N-1, floored at 0 as the report is.
 struct ForceViolations {
   double unilateral = 0.0, friction = 0.0;
 };
@@ -31,7 +32,11 @@ ForceViolations FromPlan(const MpcPlan& plan, double mu) {
         if (!plan.contacts[k][i][f]) continue;
         const Vec3& force = plan.u[k][i].f_W[f];
         v.unilateral = std::max(v.unilateral, -force.z());
-        v.friction = std::max(v.friction, std::max(std::abs(force.x()), std::abs(force.y())) - mu * force.z());
+        for (int j = 0; j < 8; ++j) {
+          const double a = j * std::numbers::pi / 4.0;
+          v.friction = std::max(v.friction, std::cos(a) * force.x() + std::sin(a) * force.y() -
+                                                mu * std::cos(std::numbers::pi / 8.0) * force.z());
+        }
       }
     }
   }

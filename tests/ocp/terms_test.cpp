@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <set>
 #include <string>
@@ -30,7 +31,8 @@ struct Problem {
 
 // A ramp with a ditch and a stepping stone under the feet, trotting with a turn; blends so wide that
 // every ditch and region face writes residuals (their Jacobians do not depend on eps).
-void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0) {
+void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0,
+           FrictionModel friction_model = FrictionModel::kPyramid) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   TeamDescription team = testing::BeamTeam(kR);
@@ -51,6 +53,7 @@ void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0) {
   settings.penalty[PenaltyFamily::kRegion].eps = 10.0;
   settings.constraints.actuator = true;
   settings.ditch_margin = ditch_margin;
+  settings.friction_model = friction_model;
   pb.ocp.Setup(team, terrain, settings);
   std::vector<GaitSchedule> gaits{GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl(), 0.3)};
   std::vector<ContactFlags> samples(kN + 2);
@@ -209,12 +212,12 @@ TEST(Terms, StandardListNamesEveryTermOnceWithItsEquation) {
 
 // Every term, every stage (0..N), three random points: the analytic Jacobian over all of [x_k | u_k]
 // (so a dependence a term forgot to declare shows as a mismatch) against central differences.
-TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) {
+void CheckEveryTermsJacobian(FrictionModel friction_model) {
   std::set<std::string> written;
   long compared = 0, differing_bits = 0;
   for (unsigned seed : {1u, 2u, 3u}) {
     Problem pb;
-    Build(pb, seed);
+    Build(pb, seed, 0.0, friction_model);
     for (const auto& term : pb.ocp.model().terms) {
       for (int k = 0; k <= kN; ++k) {
         const std::vector<Block> blocks = Record(pb.ocp, *term, pb.it, k);
@@ -246,6 +249,122 @@ TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) {
   EXPECT_GT(differing_bits, compared / 2) << "of " << compared << " nonzero entries";
   // ... and every term was exercised.
   for (const auto& term : StandardTerms()) EXPECT_EQ(written.count(term->name()), 1u) << term->name() << " wrote nothing";
+}
+
+TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) { CheckEveryTermsJacobian(FrictionModel::kPyramid); }
+
+// The inner octagon's faces move with the terrain normal and tangents under the foot (the fixture's ramp).
+TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesWithTheInnerOctagon) {
+  CheckEveryTermsJacobian(FrictionModel::kInnerOctagon);
+}
+
+// OcpProblem::RefineCostModel's model of the cost at a step d, sum w (h + J d)^2 + sum S(h + J d) (what
+// the SQP's active-set refinement compares steps by), is the cost at it (+) d to second order: it is the
+// cost at d = 0, and its error shrinks 4x when the step halves. The step satisfies the linearized
+// dynamics (as a QP's does), so that the feet the retraction rolls out are the ones the model predicts.
+TEST(Terms, RefinedModelAtAStepIsTheCostToSecondOrder) {
+  Problem pb;
+  Build(pb, 2);
+  pb.ocp.RollOutFeet(pb.it);  // the fixture's feet, as the retraction writes them
+  const OcpQpDims& dims = pb.ocp.dims();
+  OcpQp qp;
+  qp.Resize(dims);
+  const double cost = pb.ocp.Linearize(pb.it, qp);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  OcpQpSolution d, zero;
+  d.Resize(dims);
+  zero.Resize(dims);
+  for (auto& v : zero.x) v.setZero();
+  for (auto& v : zero.u) v.setZero();
+  d.x[0].setZero();
+  for (int k = 0; k < kN; ++k) {
+    for (int i = 0; i < d.u[Z(k)].size(); ++i) d.u[Z(k)][i] = 5.0 * u(rng);  // newtons, and metres for landings
+    for (int i = 1; i <= kR; ++i) d.u[Z(k)].segment<8>(RobotInputOffset(i) + kOcpLanding) *= 0.02;
+    d.x[Z(k + 1)] = qp.A[Z(k)] * d.x[Z(k)] + qp.B[Z(k)] * d.u[Z(k)];
+  }
+  std::array<double, kNumPenaltyFamilies> trigger{};
+  OcpQp scratch = qp;
+  double at_zero = 0.0;
+  pb.ocp.RefineCostModel(pb.it, zero, trigger.data(), scratch, &at_zero);
+  EXPECT_NEAR(at_zero, cost, 1e-12 * cost);
+  auto error = [&](double t) {
+    OcpQpSolution step = d;
+    for (auto& v : step.x) v *= t;
+    for (auto& v : step.u) v *= t;
+    double model = 0.0;
+    pb.ocp.RefineCostModel(pb.it, step, trigger.data(), scratch, &model);
+    OcpIterate out = pb.it;
+    pb.ocp.Retract(pb.it, d, t, out);
+    return std::abs(model - pb.ocp.Cost(out));
+  };
+  const double e1 = error(0.02), e2 = error(0.01), e3 = error(0.005);
+  EXPECT_GT(e1, 1e-9 * cost) << "the step should be large enough to see the model's error";
+  EXPECT_NEAR(e1 / e2, 4.0, 0.6);
+  EXPECT_NEAR(e2 / e3, 4.0, 0.6);
+}
+
+// FrictionModel::kInnerOctagon lies inside the cone |f_t| <= mu f_n that the plants use, and leaves out
+// at most the sliver between the cone and its inscribed octagon: every force that meets all eight rows
+// is inside the cone, every force with |f_t| <= mu cos(pi/8) f_n meets them, and the paper's pyramid
+// admits forces outside the cone (its corners). On the ramp, so the terrain normal is tilted.
+TEST(Terms, InnerOctagonLiesInsideTheFrictionCone) {
+  for (const FrictionModel model : {FrictionModel::kInnerOctagon, FrictionModel::kPyramid}) {
+    Problem pb;
+    Build(pb, 4, 0.0, model);
+    const StageTerm* friction = nullptr;
+    for (const auto& t : pb.ocp.model().terms) {
+      if (std::string(t->name()) == "friction_pyramid") friction = t.get();
+    }
+    ASSERT_NE(friction, nullptr);
+    const double mu = pb.ocp.model().settings.mu;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    int k = 0, foot = -1;  // the first stance foot of robot 1 at some stage
+    for (; k < kN && foot < 0; ++k) {
+      for (int f = 0; f < kNumFeet && foot < 0; ++f) {
+        if (pb.ocp.schedule().contacts[Z(k)][0][Z(f)]) foot = f;
+      }
+    }
+    --k;
+    ASSERT_GE(foot, 0);
+    pb.it.feet[Z(k)][0][Z(foot)] = Vec2(0.5, 0.3);  // on the ramp's slope
+    StageWorkspace ws;
+    ws.Resize(pb.ocp.model());
+    struct Null final : ResidualSink {
+      void LeastSquares(const Residual&) override {}
+      void Inequality(PenaltyFamily, const Residual&) override {}
+    } null;
+    EvaluateTerms(pb.ocp.model(), pb.ocp.schedule(), pb.it, k, ws, null);
+    const Vec3 n = ws.foot_terrain[Z(foot)].normal;
+    ASSERT_LT(n.z(), 0.99) << "the fixture's foot should stand on the slope";
+    int inside_rows = 0, outside_cone_admitted = 0, near_edge = 0;
+    for (int trial = 0; trial < 4000; ++trial) {
+      const Vec3 f(150 * u(rng), 150 * u(rng), 100 + 50 * u(rng));
+      pb.it.u[Z(k)][0].f_W[Z(foot)] = f;
+      const std::vector<Block> blocks = Record(pb.ocp, *friction, pb.it, k);
+      const size_t per_foot = model == FrictionModel::kInnerOctagon ? 2 : 1;
+      ASSERT_GE(blocks.size(), per_foot);
+      double worst = -std::numeric_limits<double>::infinity();
+      for (size_t b = 0; b < per_foot; ++b) worst = std::max(worst, blocks[b].h.maxCoeff());
+      const double fn = f.dot(n), ft = (f - fn * n).norm();
+      if (worst <= 0.0) {
+        ++inside_rows;
+        if (ft > mu * fn * (1.0 + 1e-12)) ++outside_cone_admitted;
+      }
+      if (model == FrictionModel::kInnerOctagon && ft <= mu * std::cos(std::numbers::pi / 8.0) * fn) {
+        EXPECT_LE(worst, 1e-9 * f.norm()) << "a force inside the octagon's inscribed circle violates a face";
+        ++near_edge;
+      }
+    }
+    EXPECT_GT(inside_rows, 400);
+    if (model == FrictionModel::kInnerOctagon) {
+      EXPECT_EQ(outside_cone_admitted, 0) << "the inner octagon admitted forces outside the cone";
+      EXPECT_GT(near_edge, 400);
+    } else {
+      EXPECT_GT(outside_cone_admitted, 20) << "the paper's pyramid should reach outside the cone at its corners";
+    }
+  }
 }
 
 // mpc.ditch_margin widens every ditch on both sides: each ditch residual grows by exactly the margin,

@@ -69,6 +69,7 @@ struct MpcStats {
   /// then status is kOverTolerance (or a failure status).
   ConstraintKind over_tolerance = ConstraintKind::kCount;
   int extra_iterations = 0;  ///< accepted SQP steps beyond the budget, taken because the plan was over tolerance
+  int refinements = 0;       ///< QP re-solves with a predicted active set (SqpSettings::active_set_refinements)
   double time_derivatives_ms = 0.0;
   double time_qp_ms = 0.0;
   double time_line_search_ms = 0.0;

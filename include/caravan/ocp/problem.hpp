@@ -147,6 +147,16 @@ class OcpProblem {
   void RollOutFeet(OcpIterate& it) const;
   /// Builds the QP at `it` (Gauss-Newton Hessians; x_0 is fixed, qp.x0 = 0). Returns the cost.
   double Linearize(const OcpIterate& it, OcpQp& qp);
+  /// Rebuilds the cost blocks (Q, q, R, S, r) of `qp`, linearized at `it`, with the inequality rows
+  /// that the QP step `step` predicts active: a row inactive at `it` (h <= -eps) whose linear
+  /// prediction h + J d is active enters with the penalty's second-order expansion about the
+  /// prediction (one semi-smooth Newton update of the active set). A, B, b are not touched. Returns
+  /// the number of such rows predicted above trigger[family] (in the family's units): 0 means the
+  /// step violates nothing it could not see, so solving again would change little. `model_at_step`
+  /// (optional) receives the Gauss-Newton model of the cost at the step with every penalty as it is
+  /// there (piecewise): sum w (h + J d)^2 + sum S(h + J d), to compare candidate steps.
+  int RefineCostModel(const OcpIterate& it, const OcpQpSolution& step, const double* trigger, OcpQp& qp,
+                      double* model_at_step = nullptr);
   /// Ones wherever A_k, B_k may be nonzero for any contact schedule (for sparse back-ends).
   void FillStructure(OcpQp& qp) const;
   /// Cost (tracking + regularization + penalties) at `it`.

@@ -86,10 +86,27 @@ struct CapturePointSettings {
   bool use_plan = false;
 };
 
+/// How (10) approximates the friction cone |f_t| <= mu f_n of the plants (srbd projects onto the
+/// cone; MuJoCo's contacts are cones too).
+enum class FrictionModel {
+  /// The paper's (10): |f . t_xz| <= mu f . n and |f . t_yz| <= mu f . n, four faces. Its corners lie
+  /// sqrt(2) mu f_n from the normal, outside the cone: a plan there asks for up to 41 % more
+  /// tangential force than friction gives, which the plant cuts.
+  kPyramid,
+  /// Eight faces inscribed in the cone (vertices on it, faces at mu cos(pi/8) = 0.924 mu): a plan
+  /// that satisfies them is inside the real cone, at the price of at most 7.6 % of the tangential
+  /// force along the faces' normals (every 45 degrees, starting at t_xz).
+  kInnerOctagon,
+};
+const char* ToString(FrictionModel model);  ///< "pyramid", "inner_octagon" (the scenario values)
+
 struct OcpSettings {
   int horizon = 15;             ///< N
   double dt = 1.0 / 30.0;       ///< shooting interval [s]
   double mu = 0.8;              ///< friction coefficient of (10)
+  /// The inner octagon by default: the plants' friction is a cone, and a plan at the pyramid's corners
+  /// had its forces cut by the plant (measured: the push's only cut, 2.1 N s, gone with the octagon).
+  FrictionModel friction_model = FrictionModel::kInnerOctagon;
   CostWeights weights;
   PenaltyFamilies penalty;  ///< (15) per inequality family
   ConstraintSwitches constraints;

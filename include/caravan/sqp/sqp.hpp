@@ -71,6 +71,16 @@ struct SqpSettings {
   /// is kOverTolerance. Measured on the shipped scenarios: 0.15-0.6 extra iterations per step on
   /// average, most steps none.
   int max_extra_iterations = 8;
+  /// Active-set refinement: up to this many re-solves of a QP with the active set its step predicts
+  /// (OcpProblem::RefineCostModel): a penalty inactive at the linearization point that the step's
+  /// linear prediction drives above refine_trigger x its kind's tolerance enters the Gauss-Newton
+  /// model, so that the step sees the constraint it would otherwise overshoot. A re-solve is kept only
+  /// when it lowers the model with the penalties as they are at the step. Run in every extra iteration,
+  /// and in a line-search iteration (the cold solve) whose full plain step was rejected, where the
+  /// refined step replaces it only if its own full step has the lower merit. Each re-solve costs one
+  /// evaluation of the cost terms and one QP solve. 0 disables.
+  int active_set_refinements = 2;
+  double refine_trigger = 0.1;
   ConstraintTolerances tolerance;
   std::string Validate() const;
 };
@@ -83,6 +93,7 @@ struct SqpStats {
   double step_norm = 0.0;
   double alpha = 1.0;
   int extra_iterations = 0;  ///< accepted steps beyond the budget, taken because the plan was over tolerance
+  int refinements = 0;       ///< QP re-solves with a predicted active set (SqpSettings::active_set_refinements)
   /// Largest violation per ConstraintKind at the returned iterate, in the kind's units.
   std::array<double, kNumConstraintKinds> max_violation{};
   /// The first kind over its tolerance at the returned iterate (kCount when none).
@@ -114,11 +125,20 @@ class SqpSolver {
   const OcpQpSolution& last_step() const { return step_; }
 
  private:
+  void CountFallbacks(SqpStats& stats) const;
+  static void CopyStep(const OcpQpSolution& from, OcpQpSolution& to);
+  void KeepGradient(int N);                       ///< qp_.q, r into gradient_q_, r_ (before a refinement)
+  double Slope(bool kept_gradient, int N) const;  ///< the cost's gradient . step_
+  void RefineStep(OcpProblem& problem, const OcpIterate& it, SqpStats& stats);
   SqpSettings settings_;
   OcpQp qp_;
   OcpQpSolution step_;
   OcpIterate trial_;
   std::array<double, kNumConstraintKinds> trial_violation_{};
+  std::array<double, kNumPenaltyFamilies> refine_trigger_{};  ///< per family, from the tolerances
+  std::vector<Eigen::VectorXd> gradient_q_, gradient_r_;     ///< the cost's gradient while the model is refined
+  OcpQpSolution best_step_;                                  ///< the step a refinement must improve on
+  OcpQpSolution plain_step_;                                 ///< the unrefined step, while a refinement is tried
   std::unique_ptr<OcpQpSolver> qp_solver_;
   double nu_ = 0.0;
 };

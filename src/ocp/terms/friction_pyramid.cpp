@@ -1,3 +1,6 @@
+#include <cmath>
+#include <numbers>
+
 #include "terms.hpp"
 
 namespace caravan::terms {
@@ -19,6 +22,10 @@ class FrictionPyramid final : public NamedTerm {
         if (!v.InStance(i, f)) continue;
         const TerrainPoint& tp = v.FootTerrain(i, f);
         const Vec3& force = u.f_W[static_cast<size_t>(f)];
+        if (v.model.settings.friction_model == FrictionModel::kInnerOctagon) {
+          InnerOctagon(tp, force, mu, jac, i, f, sink);
+          continue;
+        }
         r.Reset(4);
         int row = 0;
         if (!jac) {  // values only
@@ -42,6 +49,37 @@ class FrictionPyramid final : public NamedTerm {
         }
         sink.Inequality(PenaltyFamily::kFriction, r);
       }
+    }
+  }
+
+ private:
+  /// FrictionModel::kInnerOctagon: in the orthonormal tangent basis t1 = t_xz, t2 = n x t1, the faces
+  /// d_j = cos(a_j) t1 + sin(a_j) t2, a_j = j pi/4, at mu cos(pi/8): f . d_j - mu cos(pi/8) f . n <= 0
+  /// (two blocks of four rows, in newtons).
+  static void InnerOctagon(const TerrainPoint& tp, const Vec3& force, double mu, bool jac, int i, int f,
+                           ResidualSink& sink) {
+    const double mu_in = mu * std::cos(std::numbers::pi / 8.0);
+    const Vec3& t1 = tp.t_xz;
+    const Vec3 t2 = tp.normal.cross(t1);
+    const Mat32 dt2 = -Skew(t1) * tp.dnormal + Skew(tp.normal) * tp.dt_xz;  // d(n x t1) = dn x t1 + n x dt1
+    Residual r;
+    for (int block = 0; block < 2; ++block) {
+      r.Reset(4);
+      for (int row = 0; row < 4; ++row) {
+        const double a = (2 * row + block) * std::numbers::pi / 4.0;
+        r.h(row) = force.dot(std::cos(a) * t1 + std::sin(a) * t2) - mu_in * force.dot(tp.normal);  // (10), octagon face
+      }
+      if (jac) {
+        auto du = r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3);
+        auto dfoot = r.AddVar(false, RobotFootStateOffset(i, f), 2);
+        for (int row = 0; row < 4; ++row) {
+          const double a = (2 * row + block) * std::numbers::pi / 4.0;
+          const double c = std::cos(a), s = std::sin(a);
+          du.row(row) = (c * t1 + s * t2 - mu_in * tp.normal).transpose();
+          dfoot.row(row) = ((c * tp.dt_xz + s * dt2 - mu_in * tp.dnormal).transpose() * force).transpose();
+        }
+      }
+      sink.Inequality(PenaltyFamily::kFriction, r);
     }
   }
 };
