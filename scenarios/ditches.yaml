@@ -38,9 +38,8 @@ commands:
   - {at: 0.0, vx: 0.4}
   - {at: 9.5, vx: 0.25}   # slower for the crawl
   - {at: 20.0, vx: 0.4}
-# friction_cutoff is counted, not fatal, here: per 0.1 s the friction cone cuts up to 0.065 x the
-# team's weight (budget 0.05; 0.22 before the real-time iteration's globalization). Every other check
-# ends the run.
+# Every check ends the run. Per 0.1 s the friction cone cuts at most 0.001 x the team's weight
+# (budget 0.05; 0.065 with the paper's pyramid (10), 0.22 before the globalization).
 failures:
   fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn,
-          swing_force_dropped]
+          swing_force_dropped, friction_cutoff]

@@ -38,8 +38,10 @@ robots:
     gait: *gaits
 commands:
   - {at: 0.0, vx: 0.2}
-# The plant's cut budgets are counted, not fatal, here: per 0.1 s the friction cone cuts up to 0.09 x
-# the team's weight (budget 0.05; 0.40 before the real-time iteration's globalization) and the swing
-# feet drop up to 0.19 x (budget 0.15). Every other check ends the run.
+# swing_force_dropped is counted, not fatal, here: per 0.1 s the swing feet drop up to 0.29 x the
+# team's weight (budget 0.15), a sampling effect of the plan's contact grid. The friction cone cuts at
+# most 0.001 x (budget 0.05; 0.09 with the paper's pyramid (10), 0.40 before the globalization).
+# Every other check ends the run.
 failures:
-  fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn]
+  fatal: [grip_lost, leg_overextension, foot_in_ditch, foot_outside_regions, fallen, non_finite, grasp_torn,
+          friction_cutoff]
