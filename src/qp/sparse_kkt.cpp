@@ -4,6 +4,7 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace caravan {
 
@@ -73,7 +74,137 @@ std::string WriteArray(const VectorXd& v, const std::string& path) {
   return out ? "" : "failed writing " + path;
 }
 
+// A Matrix Market file as ExportQpMatrixMarket writes it: real general, coordinate or array.
+struct MatrixMarketFile {
+  long rows = 0;
+  long cols = 0;
+  std::vector<Triplet> entries;  ///< coordinate: 0-based
+  std::vector<double> values;    ///< array: column-major
+};
+
+std::string ReadMatrixMarket(const std::string& path, bool coordinate, MatrixMarketFile& out) {
+  std::ifstream in(path);
+  if (!in) return "cannot open " + path;
+  std::string line;
+  const char* header = coordinate ? "%%MatrixMarket matrix coordinate real general"
+                                  : "%%MatrixMarket matrix array real general";
+  if (!std::getline(in, line) || line.rfind(header, 0) != 0) {
+    std::string message = path;
+    message.append(": the first line is not '").append(header).append("'");
+    return message;
+  }
+  while (std::getline(in, line) && (line.empty() || line[0] == '%')) {
+  }
+  std::istringstream size_line(line);
+  long nnz = 0;
+  size_line >> out.rows >> out.cols;
+  if (coordinate) size_line >> nnz;
+  if (!size_line || out.rows < 0 || out.cols < 0 || nnz < 0) return path + ": bad size line";
+  if (coordinate) {
+    out.entries.reserve(static_cast<std::size_t>(nnz));
+    for (long n = 0; n < nnz; ++n) {
+      long i = 0, j = 0;
+      double v = 0.0;
+      if (!(in >> i >> j >> v)) return path + ": fewer entries than the size line says";
+      if (i < 1 || i > out.rows || j < 1 || j > out.cols) return path + ": an entry is outside the matrix";
+      out.entries.emplace_back(static_cast<int>(i - 1), static_cast<int>(j - 1), v);
+    }
+  } else {
+    out.values.resize(static_cast<std::size_t>(out.rows * out.cols));
+    for (double& v : out.values) {
+      if (!(in >> v)) return path + ": fewer values than the size line says";
+    }
+  }
+  return "";
+}
+
 }  // namespace
+
+std::string ImportQpMatrixMarket(const std::string& prefix, OcpQp& qp) {
+  OcpQpDims dims;
+  {
+    const std::string path = prefix + ".json";
+    std::ifstream in(path);
+    if (!in) return "cannot open " + path;
+    const nlohmann::json meta = nlohmann::json::parse(in, nullptr, false);
+    if (meta.is_discarded() || !meta.is_object()) return path + ": not JSON";
+    try {
+      dims.nx = meta.at("nx").get<std::vector<int>>();
+      dims.nu = meta.at("nu").get<std::vector<int>>();
+    } catch (const nlohmann::json::exception&) {
+      return path + ": needs integer arrays nx and nu";
+    }
+    if (!dims.IsValid()) return path + ": nx needs N+1 and nu N non-negative entries";
+  }
+  const int N = dims.horizon();
+  // Owner of every variable of z = [x_0, u_0, x_1, ..., x_N]: stage, x or u, index in the block.
+  struct Owner {
+    int stage;
+    bool is_u;
+    int index;
+  };
+  std::vector<Owner> owner;
+  std::vector<int> row_stage;  // E row -> k of the equality that defines x_k
+  std::vector<int> x_offset(N + 1), u_offset(N), row_offset(N + 1);
+  for (int k = 0; k <= N; ++k) {
+    x_offset[k] = static_cast<int>(owner.size());
+    for (int i = 0; i < dims.nx[k]; ++i) owner.push_back({k, false, i});
+    if (k < N) {
+      u_offset[k] = static_cast<int>(owner.size());
+      for (int i = 0; i < dims.nu[k]; ++i) owner.push_back({k, true, i});
+    }
+    row_offset[k] = static_cast<int>(row_stage.size());
+    row_stage.insert(row_stage.end(), static_cast<std::size_t>(dims.nx[k]), k);
+  }
+  const long nz = static_cast<long>(owner.size()), neq = static_cast<long>(row_stage.size());
+  MatrixMarketFile H, g, E, e;
+  for (const std::string& error : {ReadMatrixMarket(prefix + "_H.mtx", true, H),
+                                   ReadMatrixMarket(prefix + "_g.mtx", false, g),
+                                   ReadMatrixMarket(prefix + "_E.mtx", true, E),
+                                   ReadMatrixMarket(prefix + "_e.mtx", false, e)}) {
+    if (!error.empty()) return error;
+  }
+  if (H.rows != nz || H.cols != nz || g.rows != nz || g.cols != 1 || E.rows != neq || E.cols != nz ||
+      e.rows != neq || e.cols != 1) {
+    return prefix + ": the .mtx sizes do not match the stage dims of " + prefix + ".json";
+  }
+  qp.Resize(dims);
+  for (const Triplet& t : H.entries) {
+    if (t.row() < t.col()) continue;  // the lower triangle holds everything
+    const Owner& i = owner[static_cast<std::size_t>(t.row())];
+    const Owner& j = owner[static_cast<std::size_t>(t.col())];
+    if (i.stage != j.stage) return prefix + "_H.mtx: an entry couples two stages";
+    if (!i.is_u && !j.is_u) {
+      qp.Q[i.stage](i.index, j.index) = t.value();
+    } else if (i.is_u && j.is_u) {
+      qp.R[i.stage](i.index, j.index) = t.value();
+    } else {
+      qp.S[i.stage](i.index, j.index) = t.value();  // i is u_k, j is x_k (u_k follows x_k in z)
+    }
+  }
+  for (long z = 0; z < nz; ++z) {
+    const Owner& o = owner[static_cast<std::size_t>(z)];
+    (o.is_u ? qp.r[o.stage] : qp.q[o.stage])(o.index) = g.values[static_cast<std::size_t>(z)];
+  }
+  for (const Triplet& t : E.entries) {
+    const int k = row_stage[static_cast<std::size_t>(t.row())];  // the row defines x_k
+    const int i = t.row() - row_offset[k];
+    const Owner& j = owner[static_cast<std::size_t>(t.col())];
+    if (j.stage == k && !j.is_u) {
+      if (j.index != i || t.value() != -1.0) return prefix + "_E.mtx: the x_k block of x_k's row is not -I";
+    } else if (j.stage == k - 1) {
+      (j.is_u ? qp.B[k - 1] : qp.A[k - 1])(i, j.index) = t.value();
+    } else {
+      return prefix + "_E.mtx: an entry outside the stage-wise pattern";
+    }
+  }
+  for (long r = 0; r < neq; ++r) {
+    const int k = row_stage[static_cast<std::size_t>(r)];
+    const double v = -e.values[static_cast<std::size_t>(r)];  // e = [-x0; -b_0; ...]
+    (k == 0 ? qp.x0 : qp.b[k - 1])(r - row_offset[k]) = v;
+  }
+  return "";
+}
 
 void BuildSparseQp(const OcpQp& qp, SparseQp& out) {
   const OcpQpDims& d = qp.dims;

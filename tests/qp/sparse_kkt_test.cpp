@@ -197,6 +197,42 @@ TEST(SparseKktTest, ExportQpMatrixMarketWritesFilesThatParseBack) {
   std::filesystem::remove_all(dir);
 }
 
+// The import gives back the exported QP bit for bit (lower triangles of Q and R: the export
+// symmetrizes them), and names the file it cannot read.
+TEST(SparseKktTest, ImportQpMatrixMarketReadsBackWhatExportWrote) {
+  OcpQp qp;
+  MakeRandomOcpQp(VaryingDims(), 8, qp);
+  qp.B[2].col(1).setZero();
+  const auto dir = TempDir("import");
+  const std::string prefix = (dir / "qp").string();
+  ASSERT_EQ(ExportQpMatrixMarket(qp, prefix), "");
+  OcpQp back;
+  ASSERT_EQ(ImportQpMatrixMarket(prefix, back), "");
+  ASSERT_EQ(back.dims, qp.dims);
+  const int N = qp.dims.horizon();
+  for (int k = 0; k <= N; ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_EQ(MatrixXd(back.Q[k].triangularView<Eigen::Lower>()), MatrixXd(qp.Q[k].triangularView<Eigen::Lower>()));
+    EXPECT_EQ(back.q[k], qp.q[k]);
+    if (k == N) break;
+    EXPECT_EQ(back.A[k], qp.A[k]);
+    EXPECT_EQ(back.B[k], qp.B[k]);
+    EXPECT_EQ(back.b[k], qp.b[k]);
+    EXPECT_EQ(back.S[k], qp.S[k]);
+    EXPECT_EQ(MatrixXd(back.R[k].triangularView<Eigen::Lower>()), MatrixXd(qp.R[k].triangularView<Eigen::Lower>()));
+    EXPECT_EQ(back.r[k], qp.r[k]);
+  }
+  EXPECT_EQ(back.x0, qp.x0);
+
+  EXPECT_EQ(ImportQpMatrixMarket((dir / "missing").string(), back), "cannot open " + (dir / "missing").string() + ".json");
+  {
+    std::ofstream broken(prefix + "_E.mtx");
+    broken << "%%MatrixMarket matrix coordinate real general\n3 3 5\n1 1 -1\n";
+  }
+  EXPECT_NE(ImportQpMatrixMarket(prefix, back).find("_E.mtx"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(SparseKktTest, ExportQpMatrixMarketReportsErrors) {
   OcpQp qp;
   MakeRandomOcpQp(VaryingDims(), 7, qp);

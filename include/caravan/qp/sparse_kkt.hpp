@@ -36,6 +36,13 @@ void BuildSparseQp(const OcpQp& qp, SparseQp& out);
 /// success, else the error.
 std::string ExportQpMatrixMarket(const OcpQp& qp, const std::string& prefix);
 
+/// Reads what ExportQpMatrixMarket wrote under `prefix` back into `qp` (resized to the stage dims of
+/// `<prefix>.json`): Q_k, S_k, R_k from H's diagonal blocks (lower triangles; H must have no entry
+/// outside the stage blocks), A_k, B_k, b_k and x0 from E and e (each dynamics row block must have
+/// -I at x_{k+1}). Returns an empty string on success, else the error naming the file. Allocates;
+/// for benchmarks and tests that time or check Caravan on the same QP as the HPIPM anchor.
+std::string ImportQpMatrixMarket(const std::string& prefix, OcpQp& qp);
+
 struct SparseKktSettings {
   double primal_regularization = 1e-9;  ///< rho: added to H's diagonal in the factored matrix
   double dual_regularization = 1e-9;    ///< delta: subtracted on the constraint block's diagonal
