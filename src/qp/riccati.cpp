@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace caravan {
 
@@ -131,8 +132,11 @@ bool FactorPanel(Eigen::Ref<MatrixXd> X, MatrixXd& scratch) {
 
 enum class StageCheck { kOk, kOutsidePattern, kNonFinite };
 
-// Reads every entry of [B A] once: finite inside the pattern, exactly zero outside it.
-StageCheck CheckAgainstPattern(const StageSparsity& pattern, const OcpQp& qp, int k) {
+// Reads every entry of [B A] once: finite inside the pattern, exactly zero outside it. On the way,
+// b_col_abs[j] (nu entries) gets the sum of |B(:, j)| inside the pattern (0 exactly when the column
+// is zero, as the rest of it is then known to be).
+StageCheck CheckAgainstPattern(const StageSparsity& pattern, const OcpQp& qp, int k, VectorXd& b_col_abs) {
+  b_col_abs.head(pattern.nu).setZero();
   for (const ColumnBlock& blk : pattern.blocks) {
     const int w = blk.end - blk.begin;
     int row = 0;
@@ -141,7 +145,14 @@ StageCheck CheckAgainstPattern(const StageSparsity& pattern, const OcpQp& qp, in
           MBlock(qp, k, blk.begin, w, row, seg.begin - row).cwiseAbs().sum() != 0.0) {
         return StageCheck::kOutsidePattern;
       }
-      if (!AllFinite(MBlock(qp, k, blk.begin, w, seg.begin, seg.end - seg.begin))) {
+      const auto inside = MBlock(qp, k, blk.begin, w, seg.begin, seg.end - seg.begin);
+      if (blk.begin < pattern.nu) {
+        // One pass gives both the column sums and (when they are finite) the finiteness; a
+        // non-finite sum is either a NaN/Inf or an overflow of huge finite entries.
+        auto sums = b_col_abs.segment(blk.begin, w);
+        sums.transpose() += inside.cwiseAbs().colwise().sum();
+        if (!std::isfinite(sums.sum()) && !AllFinite(inside)) return StageCheck::kNonFinite;
+      } else if (!AllFinite(inside)) {
         return StageCheck::kNonFinite;
       }
       row = seg.end;
@@ -244,18 +255,29 @@ void RiccatiSolver::Setup(const OcpQpDims& dims) {
   pattern_.clear();
   dense_.clear();
   used_dense_.clear();
+  coupled_.clear();
+  compact_col_.clear();
+  num_coupled_.clear();
+  delta_.clear();
   if (!dims.IsValid()) return;
   W_.resize(N);
   p_.resize(N + 1);
   kff_.resize(N);
-  Eigen::Index pm_size = 0, nx_max = 0, nz_max = 0;
+  coupled_.resize(N);
+  compact_col_.resize(N);
+  num_coupled_.assign(N, 0);
+  delta_.assign(N, 0.0);
+  Eigen::Index pm_size = 0, nx_max = 0, nz_max = 0, nu_max = 0;
   for (int k = 0; k < N; ++k) {
     const int m = dims.nu[k], n = dims.nx[k], n1 = dims.nx[k + 1];
     W_[k].setZero(m + n, m + n);
     kff_[k].setZero(m);
+    coupled_[k].setZero(m);
+    compact_col_[k].setZero(m + 1);
     pm_size = std::max<Eigen::Index>(pm_size, Eigen::Index{n1} * (m + n));
     nx_max = std::max<Eigen::Index>(nx_max, n1);
     nz_max = std::max<Eigen::Index>(nz_max, m + n);
+    nu_max = std::max<Eigen::Index>(nu_max, m);
     dense_.push_back(DenseStageSparsity(n1, m, n));
   }
   for (int k = 0; k <= N; ++k) p_[k].setZero(dims.nx[k]);
@@ -264,6 +286,11 @@ void RiccatiSolver::Setup(const OcpQpDims& dims) {
   Pb_.setZero(nx_max);
   gz_.setZero(nz_max);
   panel_scratch_.setZero(nz_max, std::max(kPanelBlockSmall, kPanelBlockLarge));
+  Bc_.setZero(nx_max, nu_max);
+  uc_.setZero(nu_max);
+  b_col_abs_.setZero(nu_max);
+  s_row_abs_.setZero(nu_max);
+  r_off_abs_.setZero(nu_max);
   pattern_ = dense_;
   used_dense_.assign(N, 0);
 }
@@ -289,24 +316,86 @@ bool RiccatiSolver::SetSparsity(const std::vector<StageSparsity>& patterns) {
 
 void RiccatiSolver::ClearSparsity() { pattern_ = dense_; }
 
-void RiccatiSolver::AccumulateBlockRow(const OcpQp& qp, int k, const ColumnBlock& block,
-                                       int col_end, bool diagonal) {
-  const int m = dims_.nu[k], n = dims_.nx[k], n1 = dims_.nx[k + 1];
+int RiccatiSolver::CompactColumn(int k, int c) const {
+  const int m = dims_.nu[k];
+  return c <= m ? compact_col_[k][c] : c - m + num_coupled_[k];
+}
+
+ConstBlock RiccatiSolver::CompactBlock(const OcpQp& qp, int k, int c0, int w, int r0, int len) const {
+  const int mc = num_coupled_[k];
+  if (c0 >= mc) return ConstBlock(qp.A[k], r0, c0 - mc, len, w);
+  return mc < dims_.nu[k] ? ConstBlock(Bc_, r0, c0, len, w) : ConstBlock(qp.B[k], r0, c0, len, w);
+}
+
+void RiccatiSolver::ClassifyInputs(const OcpQp& qp, int k) {
+  const int m = dims_.nu[k], n = dims_.nx[k];
+  Eigen::VectorXi& coupled = coupled_[k];
+  Eigen::VectorXi& col = compact_col_[k];
+  int mc = 0;
+  if (settings_.eliminate_decoupled_inputs && m > 0) {
+    // |S(j, :)| summed (S is column-major: accumulate column by column) and the off-diagonal
+    // |R(j, :)| + |R(:, j)| over both triangles. A NaN makes a sum NaN, hence nonzero: such an input
+    // stays coupled and the finiteness check of the factored data sees it.
+    const MatrixXd& S = qp.S[k];
+    const MatrixXd& R = qp.R[k];
+    auto s_row = s_row_abs_.head(m);
+    auto r_off = r_off_abs_.head(m);
+    s_row.setZero();
+    for (int x = 0; x < n; ++x) s_row += S.col(x).cwiseAbs();
+    r_off.setZero();
+    for (int j = 0; j < m; ++j) {
+      const auto above = R.col(j).head(j).cwiseAbs();
+      const auto below = R.col(j).tail(m - j - 1).cwiseAbs();
+      r_off(j) += above.sum() + below.sum();
+      r_off.head(j) += above;
+      r_off.tail(m - j - 1) += below;
+    }
+    for (int j = 0; j < m; ++j) {
+      col(j) = mc;
+      const double rjj = R(j, j);
+      const bool decoupled = b_col_abs_(j) == 0.0 && s_row(j) == 0.0 && r_off(j) == 0.0 && rjj > 0.0 &&
+                             rjj < std::numeric_limits<double>::infinity();
+      if (!decoupled) coupled(mc++) = j;
+    }
+  } else {
+    for (int j = 0; j < m; ++j) col(j) = coupled(j) = j;
+    mc = m;
+  }
+  col(m) = mc;
+  num_coupled_[k] = mc;
+  last_decoupled_inputs_ += m - mc;
+}
+
+void RiccatiSolver::LoadInputHessian(const OcpQp& qp, int k) {
+  const int m = dims_.nu[k], n = dims_.nx[k], mc = num_coupled_[k];
   MatrixXd& W = W_[k];
-  const Eigen::Map<const MatrixXd> PM(PM_.data(), n1, m + n);
-  const int w = block.end - block.begin;
-  for (const RowRange& seg : block.rows) {
+  if (mc == m) {
+    W.topLeftCorner(m, m) = qp.R[k];
+    W.block(m, 0, n, m) = qp.S[k].transpose();
+    return;
+  }
+  const auto idx = coupled_[k].head(mc);
+  W.topLeftCorner(mc, mc) = qp.R[k](idx, idx);
+  W.block(mc, 0, n, mc) = qp.S[k](idx, Eigen::all).transpose();
+}
+
+void RiccatiSolver::AccumulateBlockRow(const OcpQp& qp, int k, int c0, int w,
+                                       const std::vector<RowRange>& rows, int col_end, bool diagonal) {
+  const int n = dims_.nx[k], n1 = dims_.nx[k + 1], mc = num_coupled_[k];
+  MatrixXd& W = W_[k];  // compact indices: W_[k]'s leading (mc + n) x (mc + n) corner
+  const Eigen::Map<const MatrixXd> PM(PM_.data(), n1, mc + n);
+  for (const RowRange& seg : rows) {
     const int len = seg.end - seg.begin;
-    const auto Mt = MBlock(qp, k, block.begin, w, seg.begin, len).transpose();
+    const auto Mt = CompactBlock(qp, k, c0, w, seg.begin, len).transpose();
     if (col_end > 0) {
-      W.block(block.begin, 0, w, col_end).noalias() += Mt * PM.block(seg.begin, 0, len, col_end);
+      W.block(c0, 0, w, col_end).noalias() += Mt * PM.block(seg.begin, 0, len, col_end);
     }
     if (diagonal) {
-      auto dst = W.block(block.begin, block.begin, w, w);
+      auto dst = W.block(c0, c0, w, w);
       if (w >= kTriangularMinWidth) {
-        dst.triangularView<Eigen::Lower>() += Mt * PM.block(seg.begin, block.begin, len, w);
+        dst.triangularView<Eigen::Lower>() += Mt * PM.block(seg.begin, c0, len, w);
       } else {
-        dst.noalias() += Mt * PM.block(seg.begin, block.begin, len, w);
+        dst.noalias() += Mt * PM.block(seg.begin, c0, len, w);
       }
     }
   }
@@ -315,30 +404,49 @@ void RiccatiSolver::AccumulateBlockRow(const OcpQp& qp, int k, const ColumnBlock
 QpStatus RiccatiSolver::BackwardStage(const OcpQp& qp, int k, const StageSparsity& pattern) {
   const int N = dims_.horizon();
   const int m = dims_.nu[k], n = dims_.nx[k], n1 = dims_.nx[k + 1];
-  const bool first = k == 0;  // stage 0 needs only G, H and g_u (x_0 is fixed)
-  MatrixXd& W = W_[k];
-  const auto P1 = k + 1 == N ? PN_.topLeftCorner(n1, n1) : W_[k + 1].bottomRightCorner(n1, n1);
+  const int mc = num_coupled_[k];  // the factorization sees only the coupled inputs
+  const bool first = k == 0;       // stage 0 needs only G, H and g_u (x_0 is fixed)
+  auto W = W_[k].topLeftCorner(mc + n, mc + n);
+  const int mc1 = k + 1 < N ? num_coupled_[k + 1] : 0;
+  const auto P1 = k + 1 == N ? PN_.topLeftCorner(n1, n1) : W_[k + 1].block(mc1, mc1, n1, n1);
   const VectorXd& p1 = k + 1 == N ? qp.q[N] : p_[k + 1];
-  Eigen::Map<MatrixXd> PM(PM_.data(), n1, m + n);
+  Eigen::Map<MatrixXd> PM(PM_.data(), n1, mc + n);
 
-  // W = [R S; S' Q] + M'PM, lower triangle. The finiteness check of R, S, Q reads the copy while
-  // it is in the cache (at stage 0 the Q block of W stays zero and Q_0 is checked on its own).
-  W.topLeftCorner(m, m) = qp.R[k];
-  W.bottomLeftCorner(n, m) = qp.S[k].transpose();
+  // The coupled columns of B, in order, in one matrix (contiguous runs copied as blocks).
+  if (mc < m) {
+    const Eigen::VectorXi& col = compact_col_[k];
+    for (int j = 0; j < m;) {
+      if (col(j + 1) == col(j)) {
+        ++j;
+        continue;
+      }
+      int end = j + 1;
+      while (end < m && col(end + 1) > col(end)) ++end;
+      Bc_.block(0, col(j), n1, end - j) = qp.B[k].middleCols(j, end - j);
+      j = end;
+    }
+  }
+
+  // W = [R S; S' Q] + M'PM over the coupled inputs, lower triangle. The finiteness check reads the
+  // copies while they are in the cache: [R; S'] of the coupled inputs and Q (stage 0: Q_0 itself,
+  // whose block of W stays zero); the decoupled inputs' S rows and R off-diagonals are exactly
+  // zero and their R_jj finite (ClassifyInputs).
+  LoadInputHessian(qp, k);
   if (!first) W.bottomRightCorner(n, n) = qp.Q[k];
-  if (!AllFinite(W) || (first && !AllFinite(qp.Q[0])) || !AllFinite(qp.q[k]) ||
-      !AllFinite(qp.r[k]) || !AllFinite(qp.b[k])) {
+  if (!AllFinite(W.leftCols(mc)) || !(first ? AllFinite(qp.Q[0]) : AllFinite(W.bottomRightCorner(n, n))) ||
+      !AllFinite(qp.q[k]) || !AllFinite(qp.r[k]) || !AllFinite(qp.b[k])) {
     return QpStatus::kNonFinite;
   }
   for (const ColumnBlock& blk : pattern.blocks) {
     if (first && blk.begin >= m) break;  // P A is not needed at stage 0
-    const int w = blk.end - blk.begin;
-    auto dst = PM.middleCols(blk.begin, w);
+    const int c0 = CompactColumn(k, blk.begin), w = CompactColumn(k, blk.end) - c0;
+    if (w == 0) continue;
+    auto dst = PM.middleCols(c0, w);
     if (blk.rows.empty()) dst.setZero();
     for (std::size_t i = 0; i < blk.rows.size(); ++i) {
       const RowRange& seg = blk.rows[i];
       const int len = seg.end - seg.begin;
-      const auto rhs = MBlock(qp, k, blk.begin, w, seg.begin, len);
+      const auto rhs = CompactBlock(qp, k, c0, w, seg.begin, len);
       if (i == 0) {
         dst.noalias() = P1.middleCols(seg.begin, len) * rhs;
       } else {
@@ -346,40 +454,40 @@ QpStatus RiccatiSolver::BackwardStage(const OcpQp& qp, int k, const StageSparsit
       }
     }
   }
-  for (const ColumnBlock& blk : pattern.blocks) {
-    if (blk.begin < m || !first) {
-      AccumulateBlockRow(qp, k, blk, blk.begin, true);
-    } else {
-      AccumulateBlockRow(qp, k, blk, m, false);  // stage 0: only H'
+  // W += M'PM; inputs_only (stage 0, and the rebuild after a failed factorization): [G; H'] only.
+  auto accumulate = [&](bool inputs_only) {
+    for (const ColumnBlock& blk : pattern.blocks) {
+      const int c0 = CompactColumn(k, blk.begin), w = CompactColumn(k, blk.end) - c0;
+      if (w == 0) continue;
+      if (blk.begin < m || !inputs_only) {
+        AccumulateBlockRow(qp, k, c0, w, blk.rows, c0, true);
+      } else {
+        AccumulateBlockRow(qp, k, c0, w, blk.rows, mc, false);  // only H'
+      }
     }
-  }
+  };
+  accumulate(first);
 
-  // G = L L' and V = H'L^{-T} in one blocked sweep over W's first m columns (stage 0: G only),
+  // G = L L' and V = H'L^{-T} in one blocked sweep over W's first mc columns (stage 0: G only),
   // regularized with delta I when G is not positive definite; then P_k = Q + A'PA - V V'.
   double delta = 0.0;
-  const int panel_rows = first ? m : m + n;
-  while (m > 0 && !FactorPanel(W.topLeftCorner(panel_rows, m), panel_scratch_)) {
+  const int panel_rows = first ? mc : mc + n;
+  while (mc > 0 && !FactorPanel(W.topLeftCorner(panel_rows, mc), panel_scratch_)) {
     delta = delta == 0.0 ? settings_.initial_regularization : 10.0 * delta;
     if (!(delta > 0.0) || delta > settings_.max_regularization * (1.0 + 1e-12)) {
       return QpStatus::kNotPositiveDefinite;
     }
-    // Rebuild the columns the failed sweep touched: [R; S'] + M'PM(:, 0:m), then G += delta I.
-    W.topLeftCorner(m, m) = qp.R[k];
-    W.bottomLeftCorner(n, m) = qp.S[k].transpose();
-    for (const ColumnBlock& blk : pattern.blocks) {
-      if (blk.begin < m) {
-        AccumulateBlockRow(qp, k, blk, blk.begin, true);
-      } else {
-        AccumulateBlockRow(qp, k, blk, m, false);
-      }
-    }
-    W.topLeftCorner(m, m).diagonal().array() += delta;
+    // Rebuild the columns the failed sweep touched: [R; S'] + M'PM(:, 0:mc), then G += delta I.
+    LoadInputHessian(qp, k);
+    accumulate(true);
+    W.topLeftCorner(mc, mc).diagonal().array() += delta;
   }
+  delta_[k] = delta;
   last_regularization_ = std::max(last_regularization_, delta);
-  const auto L = W.topLeftCorner(m, m).triangularView<Eigen::Lower>();
-  auto V = W.bottomLeftCorner(n, m);
+  const auto L = W.topLeftCorner(mc, mc).triangularView<Eigen::Lower>();
+  auto V = W.bottomLeftCorner(n, mc);
   auto P = W.bottomRightCorner(n, n);
-  if (!first && m > 0) P.selfadjointView<Eigen::Lower>().rankUpdate(V, -1.0);
+  if (!first && mc > 0) P.selfadjointView<Eigen::Lower>().rankUpdate(V, -1.0);
   if (!first) {
     for (int j = 1; j < n; ++j) P.col(j).head(j) = P.row(j).head(j).transpose();
   }
@@ -388,22 +496,28 @@ QpStatus RiccatiSolver::BackwardStage(const OcpQp& qp, int k, const StageSparsit
   auto Pb = Pb_.head(n1);
   Pb.noalias() = P1 * qp.b[k];
   Pb += p1;
-  gz_.head(m) = qp.r[k];
-  if (!first) gz_.segment(m, n) = qp.q[k];
+  if (mc == m) {
+    gz_.head(m) = qp.r[k];
+  } else {
+    gz_.head(mc) = qp.r[k](coupled_[k].head(mc));
+  }
+  if (!first) gz_.segment(mc, n) = qp.q[k];
   for (const ColumnBlock& blk : pattern.blocks) {
     if (first && blk.begin >= m) break;
-    const int w = blk.end - blk.begin;
+    const int c0 = CompactColumn(k, blk.begin), w = CompactColumn(k, blk.end) - c0;
+    if (w == 0) continue;
     for (const RowRange& seg : blk.rows) {
       const int len = seg.end - seg.begin;
-      gz_.segment(blk.begin, w).noalias() +=
-          MBlock(qp, k, blk.begin, w, seg.begin, len).transpose() * Pb.segment(seg.begin, len);
+      gz_.segment(c0, w).noalias() +=
+          CompactBlock(qp, k, c0, w, seg.begin, len).transpose() * Pb.segment(seg.begin, len);
     }
   }
-  kff_[k] = gz_.head(m);
+  auto l = kff_[k].head(mc);
+  l = gz_.head(mc);
   if (!first) {
-    if (m > 0) L.solveInPlace(kff_[k]);
-    p_[k] = gz_.segment(m, n);
-    if (m > 0) p_[k].noalias() -= V * kff_[k];
+    if (mc > 0) L.solveInPlace(l);
+    p_[k] = gz_.segment(mc, n);
+    if (mc > 0) p_[k].noalias() -= V * l;
   }
   return delta > 0.0 ? QpStatus::kRegularized : QpStatus::kSuccess;
 }
@@ -411,6 +525,7 @@ QpStatus RiccatiSolver::BackwardStage(const OcpQp& qp, int k, const StageSparsit
 QpStatus RiccatiSolver::Solve(const OcpQp& qp, OcpQpSolution& sol) {
   last_regularization_ = 0.0;
   last_dense_fallbacks_ = 0;
+  last_decoupled_inputs_ = 0;
   if (!dims_.IsValid() || qp.dims != dims_ || !CheckSizes(qp)) return QpStatus::kSizeMismatch;
   if (!sol.HasDims(dims_)) sol.Resize(dims_);
   const int N = dims_.horizon();
@@ -424,13 +539,14 @@ QpStatus RiccatiSolver::Solve(const OcpQp& qp, OcpQpSolution& sol) {
   for (int k = N - 1; k >= 0; --k) {
     // Check the stage's data right before it is used, while it is on its way into the cache.
     const StageSparsity* pattern = &pattern_[k];
-    StageCheck check = CheckAgainstPattern(*pattern, qp, k);
+    StageCheck check = CheckAgainstPattern(*pattern, qp, k, b_col_abs_);
     if (check == StageCheck::kOutsidePattern) {
       ++last_dense_fallbacks_;
       pattern = &dense_[k];
-      check = CheckAgainstPattern(*pattern, qp, k);
+      check = CheckAgainstPattern(*pattern, qp, k, b_col_abs_);
     }
     if (check != StageCheck::kOk) return QpStatus::kNonFinite;
+    ClassifyInputs(qp, k);
     const QpStatus status = BackwardStage(qp, k, *pattern);
     if (!Succeeded(status)) return status;
     regularized = regularized || status == QpStatus::kRegularized;
@@ -442,22 +558,33 @@ QpStatus RiccatiSolver::Solve(const OcpQp& qp, OcpQpSolution& sol) {
   // feedback and the costate lam_k = P_k x_k + p_k.
   sol.x[0] = qp.x0;
   for (int k = 0; k < N; ++k) {
-    const int m = dims_.nu[k], n = dims_.nx[k];
-    const MatrixXd& W = W_[k];
+    const int m = dims_.nu[k], n = dims_.nx[k], mc = num_coupled_[k];
+    const auto W = W_[k].topLeftCorner(mc + n, mc + n);
     const VectorXd& x = sol.x[k];
     VectorXd& u = sol.u[k];
     const VectorXd& u_const = u;
     if (k == 0) {
-      gz_.head(m).noalias() = W.bottomLeftCorner(n, m).transpose() * x;  // H x_0
+      gz_.head(mc).noalias() = W.bottomLeftCorner(n, mc).transpose() * x;  // H x_0
     } else {
-      gz_.head(m + n).noalias() = W.bottomRows(n).transpose() * x;
-      sol.lam[k] = gz_.segment(m, n) + p_[k];
+      gz_.head(mc + n).noalias() = W.bottomRows(n).transpose() * x;
+      sol.lam[k] = gz_.segment(mc, n) + p_[k];
     }
-    if (m > 0) {
-      u = gz_.head(m) + kff_[k];  // V'x + l (stage 0: H x_0 + g_u)
-      if (k == 0) W.topLeftCorner(m, m).triangularView<Eigen::Lower>().solveInPlace(u);
-      W.topLeftCorner(m, m).transpose().triangularView<Eigen::Upper>().solveInPlace(u);
-      u = -u;
+    // u_c = -L^{-T}(V'x + l) (stage 0: -G^{-1}(H x_0 + g_u)), straight into u when all are coupled.
+    auto uc = mc == m ? u.head(m) : uc_.head(mc);
+    if (mc > 0) {
+      uc = gz_.head(mc) + kff_[k].head(mc);
+      if (k == 0) W.topLeftCorner(mc, mc).triangularView<Eigen::Lower>().solveInPlace(uc);
+      W.topLeftCorner(mc, mc).transpose().triangularView<Eigen::Upper>().solveInPlace(uc);
+      uc = -uc;
+    }
+    if (mc < m) {
+      const Eigen::VectorXi& col = compact_col_[k];
+      const MatrixXd& R = qp.R[k];
+      const VectorXd& r = qp.r[k];
+      for (int j = 0; j < m; ++j) {
+        // A decoupled input's stationarity (R_jj + delta) u_j + r_j = 0: zero B column and S row.
+        u(j) = col(j + 1) > col(j) ? uc_(col(j)) : -r(j) / (R(j, j) + delta_[k]);
+      }
     }
     VectorXd& x_next = sol.x[k + 1];
     x_next = qp.b[k];

@@ -87,5 +87,48 @@ TEST(RiccatiAllocationTest, RiccatiSolveAllocatesNothingAfterWarmUp) {
   }
 }
 
+// The decoupled inputs follow the contact schedule: their set changes from one QP to the next
+// (here: a different swing foot per robot and stage, shifted by one stage between the QPs, as the
+// MPC's horizon moves), and neither the set nor its size costs an allocation.
+TEST(RiccatiAllocationTest, ChangingDecoupledInputsAllocateNothing) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
+  const int robots = 2, horizon = 10;
+  OcpQp structure;
+  MakeRandomTeamLikeOcpQp(robots, horizon, 3, structure);
+  auto swing = [&](int shift, int feet_per_robot) {
+    OcpQp qp = structure;
+    for (int k = 0; k < horizon; ++k) {
+      for (int i = 0; i < robots; ++i) {
+        for (int s = 0; s < feet_per_robot; ++s) {
+          const int foot = (k + i + shift + s) % 4;
+          for (int j : {6 * robots + 20 * i + 3 * foot, 6 * robots + 20 * i + 12 + 2 * foot}) {
+            qp.B[k].col(j).setZero();
+            qp.S[k].row(j).setZero();
+            qp.R[k].row(j).setZero();
+            qp.R[k].col(j).setZero();
+            qp.R[k](j, j) = 1.0;
+          }
+        }
+      }
+    }
+    return qp;
+  };
+  const OcpQp first = swing(0, 1), second = swing(1, 2);
+  RiccatiSolver solver;
+  solver.Setup(structure.dims);
+  ASSERT_TRUE(solver.SetSparsity(structure));
+  OcpQpSolution sol;
+  ASSERT_EQ(solver.Solve(first, sol), QpStatus::kSuccess);  // warm-up (sizes sol)
+  const int decoupled_first = solver.last_decoupled_inputs();
+  QpStatus status = QpStatus::kSizeMismatch;
+  EXPECT_EQ(CountAllocations([&] { status = solver.Solve(second, sol); }), 0);
+  EXPECT_EQ(status, QpStatus::kSuccess);
+  const int decoupled_second = solver.last_decoupled_inputs();
+  EXPECT_EQ(CountAllocations([&] { status = solver.Solve(first, sol); }), 0);
+  EXPECT_EQ(status, QpStatus::kSuccess);
+  EXPECT_EQ(decoupled_first, robots * horizon * 2);
+  EXPECT_EQ(decoupled_second, 2 * decoupled_first);
+}
+
 }  // namespace
 }  // namespace caravan

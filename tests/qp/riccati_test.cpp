@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
+#include <string>
 
 #include "caravan/qp/sparse_kkt.hpp"
 #include "testing/qp_fixtures.hpp"
@@ -359,6 +361,216 @@ TEST(RiccatiTest, SparsityPatternOfVaryingStagesWithZeroColumns) {
   ASSERT_EQ(sparse.Solve(qp, b), QpStatus::kSuccess);
   EXPECT_EQ(sparse.last_dense_fallbacks(), 0);
   EXPECT_LE(RelativeDifference(b, a), 1e-12);
+}
+
+// ---- Decoupled-input elimination ----------------------------------------------------------------
+
+// Makes input j of stage k decoupled: zero column of B_k, zero row of S_k, zero row and column of
+// R_k off the diagonal (both triangles), R_jj = rjj.
+void Decouple(OcpQp& qp, int k, int j, double rjj) {
+  qp.B[k].col(j).setZero();
+  qp.S[k].row(j).setZero();
+  qp.R[k].row(j).setZero();
+  qp.R[k].col(j).setZero();
+  qp.R[k](j, j) = rjj;
+}
+
+// Decouples a different set of inputs at every stage (seeded): none at one stage, all at another,
+// the first and the last input, and random ones elsewhere. Returns how many.
+int DecoupleVaryingInputs(OcpQp& qp, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  int count = 0;
+  for (int k = 0; k < qp.dims.horizon(); ++k) {
+    const int m = qp.dims.nu[k];
+    for (int j = 0; j < m; ++j) {
+      bool pick = false;
+      switch (k % 4) {
+        case 0: pick = false; break;                    // none
+        case 1: pick = true; break;                     // all
+        case 2: pick = j == 0 || j == m - 1; break;     // the ends
+        default: pick = uniform(rng) < 0.5; break;      // random
+      }
+      if (!pick) continue;
+      Decouple(qp, k, j, 0.5 + uniform(rng));
+      ++count;
+    }
+  }
+  return count;
+}
+
+RiccatiSettings AllCoupled() {
+  RiccatiSettings s;
+  s.eliminate_decoupled_inputs = false;
+  return s;
+}
+
+TEST(RiccatiTest, RiccatiWithDecoupledInputsMatchesSparseKktAndTheAllCoupledRecursion) {
+  std::uint64_t seed = 800;
+  std::vector<Case> cases = RandomCases();
+  cases.push_back({"four robots, N = 6", UniformDims(6, 92, 104)});
+  for (const Case& c : cases) {
+    for (int trial = 0; trial < 2; ++trial) {
+      SCOPED_TRACE(std::string(c.name) + ", trial " + std::to_string(trial));
+      OcpQp qp;
+      MakeRandomOcpQp(c.dims, seed, qp);
+      const int decoupled = DecoupleVaryingInputs(qp, seed++);
+      RiccatiSolver riccati, reference(AllCoupled());
+      SparseKktSolver sparse;
+      riccati.Setup(c.dims);
+      reference.Setup(c.dims);
+      sparse.Setup(c.dims);
+      OcpQpSolution a, ref, b;
+      ASSERT_EQ(riccati.Solve(qp, a), QpStatus::kSuccess);
+      ASSERT_EQ(reference.Solve(qp, ref), QpStatus::kSuccess);
+      ASSERT_EQ(sparse.Solve(qp, b), QpStatus::kSuccess);
+      EXPECT_EQ(riccati.last_decoupled_inputs(), decoupled);
+      EXPECT_EQ(reference.last_decoupled_inputs(), 0);
+      EXPECT_LE(RelativeDifference(a, b), 1e-8);
+      EXPECT_LE(RelativeDifference(a, ref), 1e-10);
+      EXPECT_LT(ScaledKktResidual(qp, a), 1e-9);
+    }
+  }
+}
+
+// Caravan's block pattern (set from the structure, before the inputs are decoupled, as the SQP
+// does): the decoupled columns stay inside the pattern and the set changes from stage to stage.
+TEST(RiccatiTest, RiccatiWithDecoupledInputsInsideTheSparsityPatternMatchesSparseKkt) {
+  for (int robots : {1, 3}) {
+    SCOPED_TRACE(robots);
+    const OcpQp structure = StructuredQp(robots, 8, 900 + robots);
+    OcpQp qp = structure;
+    // Swing feet: the forces of one foot per robot (3 inputs) and its landing inputs (2), a
+    // different foot at every stage; and at stage 5 an input that is not a force at all.
+    int decoupled = 0;
+    for (int k = 0; k < qp.dims.horizon(); ++k) {
+      for (int i = 0; i < robots; ++i) {
+        const int grf = 6 * robots + 20 * i, foot = (k + i) % 4;
+        for (int a = 0; a < 3; ++a) Decouple(qp, k, grf + 3 * foot + a, 1e-3 + 0.1 * a);
+        for (int a = 0; a < 2; ++a) Decouple(qp, k, grf + 12 + 2 * foot + a, 2.0);
+        decoupled += 5;
+      }
+    }
+    Decouple(qp, 5, 0, 3.0);
+    ++decoupled;
+    RiccatiSolver riccati, reference(AllCoupled());
+    SparseKktSolver sparse;
+    riccati.Setup(qp.dims);
+    reference.Setup(qp.dims);
+    sparse.Setup(qp.dims);
+    ASSERT_TRUE(riccati.SetSparsity(structure));
+    ASSERT_TRUE(reference.SetSparsity(structure));
+    OcpQpSolution a, ref, b;
+    ASSERT_EQ(riccati.Solve(qp, a), QpStatus::kSuccess);
+    ASSERT_EQ(reference.Solve(qp, ref), QpStatus::kSuccess);
+    ASSERT_EQ(sparse.Solve(qp, b), QpStatus::kSuccess);
+    EXPECT_EQ(riccati.last_dense_fallbacks(), 0);
+    EXPECT_EQ(riccati.last_decoupled_inputs(), decoupled);
+    EXPECT_LE(RelativeDifference(a, b), 1e-8);
+    EXPECT_LE(RelativeDifference(a, ref), 1e-10);
+    // Data outside the pattern at a stage with decoupled inputs: dense fallback, still exact.
+    qp.A[3](0, qp.dims.nx[0] - 1) += 0.3;
+    ASSERT_EQ(riccati.Solve(qp, a), QpStatus::kSuccess);
+    ASSERT_EQ(sparse.Solve(qp, b), QpStatus::kSuccess);
+    EXPECT_EQ(riccati.last_dense_fallbacks(), 1);
+    EXPECT_EQ(riccati.last_decoupled_inputs(), decoupled);
+    EXPECT_LE(RelativeDifference(a, b), 1e-8);
+  }
+}
+
+// An input is decoupled only when all of B column, S row and R off-diagonals are zero: one nonzero
+// (in either triangle of R) keeps it in the factorization, and the solution stays exact.
+TEST(RiccatiTest, OneNonzeroCouplingKeepsAnInputInTheFactorization) {
+  OcpQp base;
+  MakeRandomOcpQp(UniformDims(3, 4, 3), 950, base);
+  for (int k = 0; k < 3; ++k) Decouple(base, k, 1, 2.0);
+  using Couple = void (*)(OcpQp&);
+  const std::vector<std::pair<const char*, Couple>> couplings = {
+      {"none", [](OcpQp&) {}},
+      {"B", [](OcpQp& qp) { qp.B[1](3, 1) = 1e-300; }},
+      {"S", [](OcpQp& qp) { qp.S[1](1, 2) = -0.3; }},
+      {"R below the diagonal", [](OcpQp& qp) { qp.R[1](2, 1) = qp.R[1](1, 2) = 0.2; }},
+      {"R left of the diagonal (lower triangle only)", [](OcpQp& qp) { qp.R[1](1, 0) = 0.2; }},
+      {"R above the diagonal (upper triangle only)", [](OcpQp& qp) { qp.R[1](0, 1) = 0.2; }},
+      {"R_jj not positive", [](OcpQp& qp) { qp.R[1](1, 1) = 0.0; }},
+  };
+  for (const auto& [name, couple] : couplings) {
+    SCOPED_TRACE(name);
+    OcpQp qp = base;
+    couple(qp);
+    RiccatiSolver riccati;
+    SparseKktSolver sparse;
+    riccati.Setup(qp.dims);
+    sparse.Setup(qp.dims);
+    OcpQpSolution a, b;
+    const QpStatus status = riccati.Solve(qp, a);
+    const bool none = std::string(name) == "none";
+    EXPECT_EQ(riccati.last_decoupled_inputs(), none ? 3 : 2);
+    if (std::string(name).rfind("R_jj", 0) == 0) continue;  // semidefinite: not compared
+    ASSERT_EQ(status, QpStatus::kSuccess);
+    ASSERT_EQ(sparse.Solve(qp, b), QpStatus::kSuccess);
+    EXPECT_LE(RelativeDifference(a, b), 1e-8);
+  }
+}
+
+// Regularization with decoupled inputs: the solution is that of R + delta I at the regularized
+// stage, the decoupled inputs included (u_j = -r_j / (R_jj + delta)), with the same delta as the
+// all-coupled recursion.
+TEST(RiccatiTest, RegularizedStageWithDecoupledInputsSolvesTheShiftedQp) {
+  OcpQp qp = IndefiniteQp();
+  Decouple(qp, 2, 0, 2.0);
+  Decouple(qp, 2, 2, 0.7);
+  Decouple(qp, 1, 1, 0.4);
+  RiccatiSolver riccati, reference(AllCoupled());
+  riccati.Setup(qp.dims);
+  reference.Setup(qp.dims);
+  OcpQpSolution sol, ref;
+  ASSERT_EQ(riccati.Solve(qp, sol), QpStatus::kRegularized);
+  ASSERT_EQ(reference.Solve(qp, ref), QpStatus::kRegularized);
+  EXPECT_EQ(riccati.last_decoupled_inputs(), 3);
+  EXPECT_EQ(riccati.last_regularization(), reference.last_regularization());
+  OcpQp shifted = qp;
+  shifted.R[2].diagonal().array() += riccati.last_regularization();
+  SparseKktSolver sparse;
+  sparse.Setup(qp.dims);
+  OcpQpSolution b;
+  ASSERT_EQ(sparse.Solve(shifted, b), QpStatus::kSuccess);
+  EXPECT_LE(RelativeDifference(sol, b), 1e-8);
+  EXPECT_LE(RelativeDifference(sol, ref), 1e-10);
+}
+
+// A NaN or Inf anywhere in a decoupled input's data (or in what would have decoupled it) still
+// gives kNonFinite: the closed form never turns it into a plan.
+TEST(RiccatiTest, NonFiniteDataOfDecoupledInputsGivesNonFiniteStatus) {
+  OcpQp clean;
+  MakeRandomOcpQp(UniformDims(4, 5, 4), 960, clean);
+  for (int k = 0; k < 4; ++k) Decouple(clean, k, 2, 1.5);
+  const double values[] = {std::numeric_limits<double>::quiet_NaN(),
+                           std::numeric_limits<double>::infinity(),
+                           -std::numeric_limits<double>::infinity()};
+  using Poison = void (*)(OcpQp&, double);
+  const std::vector<std::pair<const char*, Poison>> poisons = {
+      {"r_j", [](OcpQp& qp, double v) { qp.r[1](2) = v; }},
+      {"R_jj", [](OcpQp& qp, double v) { qp.R[1](2, 2) = v; }},
+      {"R_jj at stage 0", [](OcpQp& qp, double v) { qp.R[0](2, 2) = v; }},
+      {"R below", [](OcpQp& qp, double v) { qp.R[2](3, 2) = v; }},
+      {"R left", [](OcpQp& qp, double v) { qp.R[2](2, 0) = v; }},
+      {"B column", [](OcpQp& qp, double v) { qp.B[3](4, 2) = v; }},
+      {"S row", [](OcpQp& qp, double v) { qp.S[1](2, 4) = v; }},
+  };
+  RiccatiSolver riccati;
+  riccati.Setup(clean.dims);
+  OcpQpSolution sol;
+  ASSERT_EQ(riccati.Solve(clean, sol), QpStatus::kSuccess);
+  ASSERT_EQ(riccati.last_decoupled_inputs(), 4);
+  for (const auto& [name, poison] : poisons) {
+    for (double v : values) {
+      SCOPED_TRACE(std::string(name) + " = " + std::to_string(v));
+      OcpQp qp = clean;
+      poison(qp, v);
+      EXPECT_EQ(riccati.Solve(qp, sol), QpStatus::kNonFinite);
+    }
+  }
 }
 
 }  // namespace

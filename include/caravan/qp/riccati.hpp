@@ -12,6 +12,14 @@
 /// needs no P_0). When G is not positive definite, G + delta I is factored instead, delta =
 /// initial_regularization * 10^j for the smallest j that works (status kRegularized).
 ///
+/// Decoupled inputs (RiccatiSettings::eliminate_decoupled_inputs, on by default): an input j of
+/// stage k whose column of B_k and row of S_k are zero and whose row and column of R_k are zero off
+/// the diagonal (both triangles), with 0 < R_jj < inf, is decided from the values of each QP (so it
+/// follows the contact schedule: a swing foot's forces, a foot's landing input away from its
+/// touchdown). It touches neither the dynamics nor the other variables, so its stationarity alone
+/// gives u_j = -r_j / (R_jj + delta); the recursion factors only the coupled inputs (their B columns
+/// gathered into one matrix), and x, u, lam are the same as with every input in the factorization.
+///
 /// When A and B are block-sparse (Caravan: A is near the identity plus body blocks, many B columns
 /// touch few rows), SetSparsity() makes the products with P skip the zero blocks; every Solve checks
 /// that the data respects the pattern and falls back to the dense products at a stage where it
@@ -25,6 +33,9 @@ namespace caravan {
 struct RiccatiSettings {
   double initial_regularization = 1e-9;  ///< first multiple of I tried when R + B'PB is not PD
   double max_regularization = 1e3;       ///< larger multiples are not tried: kNotPositiveDefinite
+  /// Solve decoupled inputs (see RiccatiSolver) in closed form and factor only the rest; false:
+  /// every input goes through the factorization (the reference path of the tests).
+  bool eliminate_decoupled_inputs = true;
 };
 
 /// Where one stage's M_k = [B_k A_k] (nx[k+1] x (nu[k] + nx[k])) may be nonzero: its columns split
@@ -83,25 +94,48 @@ class RiccatiSolver final : public OcpQpSolver {
   const std::vector<StageSparsity>& sparsity() const { return pattern_; }
   /// Stages of the last Solve whose A or B had a nonzero outside the pattern (solved densely).
   int last_dense_fallbacks() const { return last_dense_fallbacks_; }
+  /// Inputs of the last Solve, summed over the stages, that were solved in closed form.
+  int last_decoupled_inputs() const { return last_decoupled_inputs_; }
 
  private:
+  // Fills coupled_[k], compact_col_[k], num_coupled_[k] from this QP's values (b_col_abs_ holds the
+  // column sums of |B_k| that CheckAgainstPattern left).
+  void ClassifyInputs(const OcpQp& qp, int k);
+  // Column of Mc = [B_k(:, coupled) A_k] of M_k's column c (c <= nu: a block boundary in B).
+  int CompactColumn(int k, int c) const;
+  // Rows [r0, r0 + len) and columns [c0, c0 + w) of Mc (B part from Bc_ when inputs are decoupled).
+  Eigen::Block<const MatrixXd> CompactBlock(const OcpQp& qp, int k, int c0, int w, int r0, int len) const;
+  // W_[k]'s [R; S'] columns of the coupled inputs.
+  void LoadInputHessian(const OcpQp& qp, int k);
   // Backward step of stage k: builds W_[k] from P_{k+1} (full symmetric) and p_{k+1}, factors it.
   QpStatus BackwardStage(const OcpQp& qp, int k, const StageSparsity& pattern);
-  // W_[k](rows of `block`, columns [0, col_end)) += M(:, block)' * PM(:, [0, col_end)).
-  void AccumulateBlockRow(const OcpQp& qp, int k, const StageSparsity::ColumnBlock& block,
+  // W_[k](rows [c0, c0 + w), columns [0, col_end)) += Mc(:, c0:c0+w)' * PM(:, [0, col_end)), over
+  // the block's row ranges; `diagonal` adds its own (lower) diagonal block too. Compact columns.
+  void AccumulateBlockRow(const OcpQp& qp, int k, int c0, int w, const std::vector<StageSparsity::RowRange>& rows,
                           int col_end, bool diagonal);
 
   RiccatiSettings settings_;
   OcpQpDims dims_;
   double last_regularization_ = 0.0;
   int last_dense_fallbacks_ = 0;
+  int last_decoupled_inputs_ = 0;
   std::vector<StageSparsity> pattern_;  ///< [k < N] block pattern of [B_k A_k]
   std::vector<StageSparsity> dense_;    ///< [k < N] the dense pattern (fallback)
   std::vector<unsigned char> used_dense_;  ///< [k < N] the last Solve fell back to dense_[k]
   // Workspace, sized in Setup().
-  /// [k < N] (nu+nx) x (nu+nx), lower triangle: [G .; H' P_k] before, [L .; V P_k] after the
-  /// factorization (P_k symmetrized to both triangles; stage 0 keeps only G, L and H').
+  /// [k < N] (nu+nx) x (nu+nx); its leading (mc+nx) x (mc+nx) corner (mc = num_coupled_[k]), lower
+  /// triangle: [G .; H' P_k] before, [L .; V P_k] after the factorization, over the coupled inputs
+  /// (P_k symmetrized to both triangles; stage 0 keeps only G, L and H').
   std::vector<MatrixXd> W_;
+  std::vector<Eigen::VectorXi> coupled_;      ///< [k < N] nu: the coupled inputs, ascending (first mc)
+  std::vector<Eigen::VectorXi> compact_col_;  ///< [k < N] nu+1: coupled inputs before input j
+  std::vector<int> num_coupled_;              ///< [k < N] mc
+  std::vector<double> delta_;                 ///< [k < N] regularization of stage k in the last Solve
+  MatrixXd Bc_;          ///< nx[k+1] x mc: the coupled columns of B_k (largest stage)
+  VectorXd uc_;          ///< mc: the coupled inputs (largest stage)
+  VectorXd b_col_abs_;   ///< nu: sum |B(:, j)| inside the pattern
+  VectorXd s_row_abs_;   ///< nu: sum |S(j, :)|
+  VectorXd r_off_abs_;   ///< nu: sum of |R(j, i)| + |R(i, j)| over i != j
   MatrixXd PN_;                ///< nx[N] x nx[N]: Q_N, both triangles
   std::vector<VectorXd> p_;    ///< [k <= N] cost-to-go gradient (p_0 unused)
   std::vector<VectorXd> kff_;  ///< [k < N] l = L^{-1} g_u (stage 0: g_u itself)

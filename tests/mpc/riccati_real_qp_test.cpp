@@ -1,0 +1,107 @@
+// The Riccati back-end's decoupled-input elimination on the QPs the controller really builds: a
+// trotting team whose swing feet (forces and landing inputs) change from stage to stage and from
+// step to step. The elimination must find them and give the solution of the all-coupled recursion
+// and of the sparse KKT reference.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "caravan/model/dynamics.hpp"
+#include "caravan/mpc/mpc.hpp"
+#include "caravan/qp/riccati.hpp"
+#include "caravan/qp/sparse_kkt.hpp"
+#include "testing/fixtures.hpp"
+
+namespace caravan {
+namespace {
+
+using Feet = std::vector<std::array<Vec3, kNumFeet>>;
+
+struct Diff {
+  double x = 0.0;   // |dx|_inf / max(1, |x|_inf)
+  double bu = 0.0;  // what the inputs do to the dynamics, B_k u_k, relative
+  double u = 0.0;
+};
+
+// As in mpc_test's RiccatiAndSparseKktAgreeOnQpsFromSqpIterations: the individual foot forces of a
+// robot have a null space (internal forces) whose only curvature is W_f = 1e-8, so u itself is
+// compared at 1e-5 and the states and B u at 1e-8.
+Diff Compare(const OcpQp& qp, const OcpQpSolution& a, const OcpQpSolution& b) {
+  double xs = 1.0, bus = 1.0, us = 1.0;
+  Diff d;
+  for (size_t k = 0; k < a.x.size(); ++k) {
+    xs = std::max(xs, b.x[k].lpNorm<Eigen::Infinity>());
+    d.x = std::max(d.x, (a.x[k] - b.x[k]).lpNorm<Eigen::Infinity>());
+  }
+  for (size_t k = 0; k < a.u.size(); ++k) {
+    const Eigen::VectorXd bua = qp.B[k] * a.u[k], bub = qp.B[k] * b.u[k];
+    bus = std::max(bus, bub.lpNorm<Eigen::Infinity>());
+    d.bu = std::max(d.bu, (bua - bub).lpNorm<Eigen::Infinity>());
+    us = std::max(us, b.u[k].lpNorm<Eigen::Infinity>());
+    d.u = std::max(d.u, (a.u[k] - b.u[k]).lpNorm<Eigen::Infinity>());
+  }
+  d.x /= xs;
+  d.bu /= bus;
+  d.u /= us;
+  return d;
+}
+
+TEST(RiccatiRealQp, EliminationOnTrottingTeamQpsMatchesTheAllCoupledRecursionAndSparseKkt) {
+  const int robots = 2;
+  const TeamDescription team = testing::BeamTeam(robots);
+  std::vector<GaitSchedule> gaits;
+  for (int i = 0; i < robots; ++i) gaits.emplace_back(Gait::Trot(), 0.5 * i);
+  TeamState x;
+  Feet feet;
+  testing::StandingMeasurement(team, 0.0, 0.0, x, feet);
+  Mpc mpc(team, Terrain{}, gaits, {{0.0, {0.3, 0.0, 0.1}}});
+  RiccatiSettings all_coupled;
+  all_coupled.eliminate_decoupled_inputs = false;
+  RiccatiSolver riccati, reference(all_coupled);
+  SparseKktSolver kkt;
+  std::set<int> counts;
+  for (int step = 0; step < 14; ++step) {
+    SCOPED_TRACE(step);
+    const MpcPlan& plan = mpc.Step(step / 30.0, x, feet);
+    const OcpQp& qp = mpc.last_qp();
+    if (step == 0) {
+      riccati.Setup(qp.dims);
+      reference.Setup(qp.dims);
+      kkt.Setup(qp.dims);
+    }
+    // The pattern of this QP's own nonzeros (and in odd steps none): zero columns inside or outside it.
+    if (step % 2 == 0) {
+      ASSERT_TRUE(riccati.SetSparsity(qp));
+    } else {
+      riccati.ClearSparsity();
+    }
+    OcpQpSolution a, ref, b;
+    ASSERT_TRUE(Succeeded(riccati.Solve(qp, a)));
+    ASSERT_TRUE(Succeeded(reference.Solve(qp, ref)));
+    ASSERT_TRUE(Succeeded(kkt.Solve(qp, b)));
+    // A trot keeps two feet of each robot in swing: 2 x 3 forces, and most landing inputs.
+    EXPECT_GE(riccati.last_decoupled_inputs(), qp.dims.horizon() * robots * 6);
+    counts.insert(riccati.last_decoupled_inputs());
+    for (const auto& [name, other] : {std::pair{"all coupled", &ref}, std::pair{"sparse KKT", &b}}) {
+      SCOPED_TRACE(name);
+      const Diff d = Compare(qp, a, *other);
+      EXPECT_LT(d.x, 1e-8);
+      EXPECT_LT(d.bu, 1e-8);
+      EXPECT_LT(d.u, 1e-5);
+      const double fa = QpObjective(qp, a), fb = QpObjective(qp, *other);
+      EXPECT_LT(std::abs(fa - fb), 1e-10 * std::max(1.0, std::abs(fb)));
+    }
+    const KktResidual res = ComputeKktResidual(qp, a);
+    EXPECT_LT(res.stationarity, 1e-9);
+    EXPECT_LT(res.equality, 1e-12);
+    TeamState xn(x.size());
+    DiscreteStep(team, plan.dt, x, plan.u[0], plan.contacts[0], xn);
+    x = xn;
+    for (size_t i = 0; i < feet.size(); ++i) feet[i] = plan.feet_W[1][i];
+  }
+  EXPECT_GT(counts.size(), 1u);  // the decoupled set follows the contact schedule
+}
+
+}  // namespace
+}  // namespace caravan
