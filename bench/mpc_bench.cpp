@@ -107,6 +107,14 @@ void QpOnly(benchmark::State& state) {
 
 void Args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"robots", "horizon"})->Unit(benchmark::kMillisecond);
+  for (int r : {1, 2, 3, 4, 8}) {
+    for (int n : {15, 20, 30}) b->Args({r, n});
+  }
+}
+
+// The sparse LDL' reference takes seconds per solve past four robots.
+void SmallTeamArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"robots", "horizon"})->Unit(benchmark::kMillisecond);
   for (int r : {1, 2, 3, 4}) {
     for (int n : {15, 20, 30}) b->Args({r, n});
   }
@@ -114,7 +122,7 @@ void Args(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(MpcStep)->Apply(Args);
 BENCHMARK(QpOnly<RiccatiSolver>)->Name("QpRiccati")->Apply(Args);
-BENCHMARK(QpOnly<SparseKktSolver>)->Name("QpSparseKkt")->Apply(Args);
+BENCHMARK(QpOnly<SparseKktSolver>)->Name("QpSparseKkt")->Apply(SmallTeamArgs);
 
 }  // namespace
 }  // namespace caravan

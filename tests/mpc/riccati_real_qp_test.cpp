@@ -4,8 +4,12 @@
 // and of the sparse KKT reference.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 #include <set>
+#include <string>
 
 #include "caravan/model/dynamics.hpp"
 #include "caravan/mpc/mpc.hpp"
@@ -82,7 +86,8 @@ TEST(RiccatiRealQp, EliminationOnTrottingTeamQpsMatchesTheAllCoupledRecursionAnd
     ASSERT_TRUE(Succeeded(kkt.Solve(qp, b)));
     // A trot keeps two feet of each robot in swing: 2 x 3 forces, and most landing inputs.
     EXPECT_GE(riccati.last_decoupled_inputs(), qp.dims.horizon() * robots * 6);
-    counts.insert(riccati.last_decoupled_inputs());
+    const int decoupled_here = riccati.last_decoupled_inputs();
+    counts.insert(decoupled_here);
     for (const auto& [name, other] : {std::pair{"all coupled", &ref}, std::pair{"sparse KKT", &b}}) {
       SCOPED_TRACE(name);
       const Diff d = Compare(qp, a, *other);
@@ -91,6 +96,27 @@ TEST(RiccatiRealQp, EliminationOnTrottingTeamQpsMatchesTheAllCoupledRecursionAnd
       EXPECT_LT(d.u, 1e-5);
       const double fa = QpObjective(qp, a), fb = QpObjective(qp, *other);
       EXPECT_LT(std::abs(fa - fb), 1e-10 * std::max(1.0, std::abs(fb)));
+    }
+    if (step == 7) {
+      // The same QP through the files `caravan run --export-qp` writes (what the benchmark and
+      // the HPIPM anchor read): the import gives the same decoupled set and the same solution.
+      const std::filesystem::path dir =
+          std::filesystem::temp_directory_path() / ("caravan_real_qp_" + std::to_string(::getpid()));
+      std::filesystem::create_directories(dir);
+      const std::string prefix = (dir / "qp").string();
+      ASSERT_EQ(ExportQpMatrixMarket(qp, prefix), "");
+      OcpQp imported;
+      ASSERT_EQ(ImportQpMatrixMarket(prefix, imported), "");
+      std::filesystem::remove_all(dir);
+      OcpQpSolution c, d;
+      ASSERT_TRUE(Succeeded(riccati.Solve(imported, c)));
+      EXPECT_EQ(riccati.last_decoupled_inputs(), decoupled_here);
+      ASSERT_TRUE(Succeeded(kkt.Solve(imported, d)));
+      const Diff from_kkt = Compare(imported, c, d), from_memory = Compare(qp, c, a);
+      EXPECT_LT(from_kkt.x, 1e-8);
+      EXPECT_LT(from_kkt.bu, 1e-8);
+      EXPECT_LT(from_memory.x, 1e-12);
+      EXPECT_LT(from_memory.bu, 1e-12);
     }
     const KktResidual res = ComputeKktResidual(qp, a);
     EXPECT_LT(res.stationarity, 1e-9);
