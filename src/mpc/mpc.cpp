@@ -42,6 +42,14 @@ class MpcProblem {
   std::vector<ContactFlags> samples;  ///< scratch for gait sampling
   std::optional<VelocityCommand> pending_command;  ///< SetCommand, applied at the next Step
   std::optional<Terrain> pending_terrain;          ///< SetTerrain, moved in at the next Step
+  PayloadDescription nominal_payload;  ///< the constructor's payload
+  PayloadDescription payload;          ///< scratch of SetPayload's model (same shapes: no allocation)
+  Vec3 com_B = Vec3::Zero();           ///< c of the model in use [m]
+  struct PayloadChange {
+    double mass;
+    Vec3 com_B;
+  };
+  std::optional<PayloadChange> pending_payload;  ///< SetPayload, applied at the next Step
 };
 
 std::string MpcSettings::Validate() const {
@@ -73,6 +81,8 @@ Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits,
   for (GaitSchedule& g : p.gaits) g.Reserve(g.segments().size() + 4);  // run-time changes reuse this
   p.commands = std::move(commands);
   p.settings = settings;
+  p.nominal_payload = team.payload;
+  p.payload = team.payload;
   p.ocp.Setup(team, terrain, settings.ocp);
   p.sqp.Setup(p.ocp, settings.sqp);
   p.ocp.AllocateIterate(p.it);
@@ -110,6 +120,24 @@ void Mpc::SetTerrain(Terrain terrain) {
   terrain.Validate();
   problem_->pending_terrain = std::move(terrain);
 }
+
+void Mpc::SetPayload(double mass, const Vec3& com_B) {
+  MpcProblem& p = *problem_;
+  if (!(mass > 0.0) || !std::isfinite(mass)) {
+    throw std::invalid_argument("SetPayload: the payload mass must be positive and finite (got " + std::to_string(mass) +
+                                " kg)");
+  }
+  const double limit = kMaxPayloadComOffset * p.nominal_payload.size.maxCoeff();
+  if (!com_B.allFinite() || !(com_B.norm() <= limit)) {
+    throw std::invalid_argument("SetPayload: the CoM offset must be finite and at most " + std::to_string(limit) +
+                                " m (half the payload's largest extent) from the payload frame's origin (got " +
+                                std::to_string(com_B.norm()) + " m)");
+  }
+  p.pending_payload = MpcProblem::PayloadChange{mass, com_B};
+}
+
+double Mpc::payload_mass() const { return problem_->ocp.team().payload.mass; }
+const Vec3& Mpc::payload_com() const { return problem_->com_B; }
 
 void Mpc::Reset() {
   MpcProblem& p = *problem_;
@@ -218,6 +246,26 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   for (BodyState& b : p.measured) {
     if (std::abs(b.q.squaredNorm() - 1.0) > 1e-14) b.q.normalize();
   }
+  // SetPayload: a new mass (inertia scaled with it) and CoM offset. The warm start's payload states
+  // move to the new CoM with it, so that its prediction of the measurement stays as good as it was.
+  if (p.pending_payload) {
+    const MpcProblem::PayloadChange change = *p.pending_payload;
+    p.pending_payload.reset();
+    const PayloadDescription& nominal = p.nominal_payload;
+    p.payload.mass = change.mass;
+    p.payload.inertia = nominal.inertia * (change.mass / nominal.mass);  // I^0 scaled with m^0
+    for (size_t i = 0; i < nominal.handles.size(); ++i) {
+      p.payload.handles[i].p_B0 = nominal.handles[i].p_B0 - change.com_B;  // handles from the CoM
+    }
+    ocp.SetPayload(p.payload);
+    const Vec3 d = change.com_B - p.com_B;
+    if (p.initialized && d != Vec3::Zero()) {
+      for (TeamState& xk : p.it.x) xk[0] = BodyPointState(xk[0], d);
+    }
+    p.com_B = change.com_B;
+  }
+  // The measured payload frame origin O to the model's CoM.
+  if (p.com_B != Vec3::Zero()) p.measured[0] = BodyPointState(p.measured[0], p.com_B);
   const TeamState& m = p.measured;
 
   // Run-time changes since the last step.

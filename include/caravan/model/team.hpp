@@ -77,6 +77,16 @@ struct BodyState {
 };
 /// Index 0 the payload, i the robot i.
 using TeamState = std::vector<BodyState>;
+/// The state of the point at `r_B` (body frame, from the body's origin) of a rigid body in state
+/// `x`: p + R r, pdot + R (Omega x r); q and Omega are the body's. With r = c (the CoM offset) it
+/// turns the payload frame's state into its CoM's, with r = -c back.
+inline BodyState BodyPointState(const BodyState& x, const Vec3& r_B) {
+  BodyState out = x;
+  out.p = x.p + x.q * r_B;             // p_C = p_O + R c
+  out.v = x.v + x.q * x.w.cross(r_B);  // pdot_C = pdot_O + R (Omega x c)
+  return out;
+}
+
 
 /// Robot i's inputs u^i (30 numbers): per foot the ground reaction force f_f and the foot position
 /// r_f relative to the CoM (both world frame), and the hand wrench f_h, tau_h acting on the robot

@@ -104,6 +104,11 @@ class Mpc {
   /// One control step at `time` from the measured team state and each robot's measured foot positions
   /// (world; for stance feet these are p_{-1,f}). Returns the plan; statistics in stats().
   ///
+  /// The measured payload state is that of the payload frame B0's origin O (the point the handles'
+  /// p_B0 are given from), which the model takes for the CoM until SetPayload() says otherwise: with a
+  /// CoM offset c the model's x^0 is the CoM's state, O's moved by c (BodyPointState); the plan's
+  /// payload states and references are then the CoM's.
+  ///
   /// Arguments are checked first, and a rejected call changes nothing: it returns the previous plan
   /// with stats().used_previous_plan set, and the next accepted call behaves exactly as if the
   /// rejected one had never been made (pending SetCommand / SetTerrain stay pending).
@@ -143,6 +148,19 @@ class Mpc {
   /// perception. The copy is made here; Step() only moves it in. Throws std::invalid_argument when
   /// the terrain is invalid (Terrain::Validate).
   void SetTerrain(Terrain terrain);
+  /// The payload as an estimator sees it (PayloadEstimator), from the next Step() on, keeping the
+  /// warm start: the mass m^0 [kg], the inertia scaled with it (I^0 = I^0_nominal m / m_nominal, the
+  /// same shape: the offset's cause is unknown, so no parallel-axis term), and the CoM offset c
+  /// (payload frame B0, from its origin O) [m]: the handles, relative to the modelled CoM, move to
+  /// p_B0 - c, and Step() moves the measured O (and the warm start's payload states) to the CoM.
+  /// SetPayload(nominal mass, zero) restores the constructor's payload exactly. Allocation-free.
+  /// Throws std::invalid_argument naming the problem when the mass is not positive and finite, or c
+  /// is not finite or farther than kMaxPayloadComOffset x the payload's largest extent from O.
+  void SetPayload(double mass, const Vec3& com_B);
+  static constexpr double kMaxPayloadComOffset = 0.5;
+  /// The payload mass [kg] and CoM offset c [m] the model uses (after the last Step).
+  double payload_mass() const;
+  const Vec3& payload_com() const;
   /// Robot `robot`'s (1..R) gait schedule as the controller uses it.
   const GaitSchedule& gait(int robot) const;
 

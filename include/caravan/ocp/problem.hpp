@@ -135,6 +135,8 @@ class OcpProblem {
   const OcpSchedule& schedule() const { return schedule_; }
   /// Replaces the terrain (a new height map, ditches or regions); sizes do not change.
   void SetTerrain(Terrain terrain) { model_.terrain = std::move(terrain); }
+  /// Replaces the payload's mass, inertia and handles (the same number of handles: no allocation).
+  void SetPayload(const PayloadDescription& payload) { model_.team.payload = payload; }
 
   /// s_{k,f}^i for k = 0..N, and the flag before stage 0 (s_{-1}).
   std::vector<TeamContacts>& contacts() { return schedule_.contacts; }
