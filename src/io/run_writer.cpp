@@ -9,6 +9,7 @@
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -89,6 +90,8 @@ void WriteTextFile(const fs::path& path, const std::string& text) {
   }
 }
 
+Json ToJsonVec(const Vec3& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
 void WriteHeader(std::FILE* f, const std::vector<std::string>& cols) {
   for (size_t i = 0; i < cols.size(); ++i) {
     if (i) std::fputc(',', f);
@@ -137,6 +140,12 @@ std::vector<std::string> TrajectoryColumns(const SimulationConfig& config) {
   // after every other column, as they came later.
   cols.emplace_back("friction_removed.window");
   cols.emplace_back("swing_force.window");
+  // The payload estimate (mpc.payload_estimation.enabled), appended after them.
+  if (config.payload_estimation.enabled) {
+    cols.emplace_back("payload.estimate.mass");
+    AddVec(cols, "payload.estimate.com");
+    cols.emplace_back("payload.estimate.mass_std");
+  }
   return cols;
 }
 
@@ -260,6 +269,21 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
       hands.push_back(Json{{"max_force_N", h.force}, {"max_torque_Nm", h.torque}});
     }
     j["hand_wrench"] = hands;  // [robot-1]
+  }
+  // Steady-state sag and the payload estimate (issue 10 item 5).
+  j["payload_sag"] = Json{{"from_s", s.payload_sag_from}, {"mean_m", s.payload_sag}};
+  if (s.payload_estimate) {
+    const PayloadEstimate& e = *s.payload_estimate;
+    const TeamDescription plant_team = PlantTeam(scenario.config);
+    j["payload_estimate"] = Json{{"mass_kg", e.mass},
+                                 {"com_m", ToJsonVec(e.com_B)},
+                                 {"mass_std_kg", e.mass_std},
+                                 {"com_std_m", ToJsonVec(e.com_std)},
+                                 {"mass_observed", e.mass_observed},
+                                 {"com_observed", ToJsonVec(e.com_observed)},
+                                 {"model_mass_kg", scenario.config.team.payload.mass},
+                                 {"plant_mass_kg", plant_team.payload.mass},
+                                 {"plant_com_m", ToJsonVec(PlantPayloadCom(scenario.config))}};
   }
   j["plant"] = s.plant;
   if (s.full_body) {
@@ -434,6 +458,13 @@ void RunWriter::OnPlantStep(const PlantStepView& view) {
   }
   Put(plant.friction_removed_window());
   Put(plant.swing_force_window());
+  if (scenario_.config.payload_estimation.enabled) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const PayloadEstimate* e = view.payload_estimate;
+    Put(e ? e->mass : nan);
+    put3(e ? e->com_B : Vec3::Constant(nan));
+    Put(e ? e->mass_std : nan);
+  }
   EndRow(trajectory_, trajectory_path_, trajectory_written_, trajectory_failed_);
   if (++rows_ % flush_every_ == 0) Flush();
 }

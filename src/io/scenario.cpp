@@ -667,6 +667,30 @@ void FillSolveTime(Table<SimulationConfig::SolveTimeModel>& t) {
   t.Field("per_iteration_ms", kNonNegative, AT(per_iteration_ms), "ms", "modelled solve time per SQP iteration");
 }
 
+void FillPayloadEstimation(Table<PayloadEstimatorSettings>& t) {
+  t.note =
+      "Online estimation of the payload's mass and CoM offset (not in the paper; README \"Payload estimation\"): "
+      "exponentially weighted least squares on m (a - g) = F (the hands' forces) and on the torque balance about "
+      "the CoM, from the hand wrenches (srbd: applied; mujoco: measured at the welds) and the payload frame's "
+      "measured motion; every MPC step hands the estimate to the controller (Mpc::SetPayload: mass, inertia "
+      "scaled with it, handles relative to the CoM). Off by default.";
+  t.Field("enabled", kBool, AT(enabled), "", "estimate the payload and feed the estimate to the controller");
+  t.Field("time_constant", kPositive, AT(time_constant), "s",
+          "forgetting: a sample's weight decays as exp(-age / time_constant); longer is steadier under pushes");
+  t.Field("filter_time_constant", kNonNegative, AT(filter_time_constant), "s",
+          "low-pass on velocities and wrenches before the accelerations are differenced (0: none)");
+  t.Field("mass_min", kPositive, AT(mass_min), "", "lower bound of the mass estimate, fraction of payload.mass (<= 1)");
+  t.Field("mass_max", kPositive, AT(mass_max), "", "upper bound of the mass estimate, fraction of payload.mass (>= 1)");
+  t.Field("max_com_offset", kNonNegative, AT(max_com_offset), "m", "bound on the estimated CoM offset's length");
+  t.Field("prior_weight", kPositive, AT(prior_weight), "",
+          "weight of the prior (payload.mass, zero offset) relative to the data's; keeps unobserved axes at the prior");
+  t.Field("still_angular_acceleration", kPositive, AT(still_angular_acceleration), "rad/s²",
+          "the CoM offset's torque samples count half at this angular acceleration (it is learned while still)");
+  t.after = [](const At& a, PayloadEstimatorSettings& s) {
+    if (auto e = s.Validate(); !e.empty()) a.Fail(e);
+  };
+}
+
 void FillMpc(Table<SimulationConfig>& t) {
   t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
   t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
@@ -687,6 +711,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");
   t.Map("capture_point", Of<FillCapturePoint>(), AT(mpc.ocp.capture_point), "capture-point foothold references");
   t.Map("sqp", Of<FillSqp>(), AT(mpc.sqp), "the SQP solver");
+  t.Map("payload_estimation", Of<FillPayloadEstimation>(), AT(payload_estimation),
+        "online payload mass and CoM estimation");
   t.after = [](const At& a, SimulationConfig& c) {
     if (auto e = c.mpc.Validate(); !e.empty()) a.Fail(e);
     if (c.mpc_rate > c.plant.rate) a["rate"].Fail("must not exceed plant_rate");
@@ -1205,6 +1231,13 @@ void FillMismatch(Table<SimulationConfig>& t) {
        [](const At& a, SimulationConfig& c) { c.mismatch.payload_inertia = kInertia.read(a); },
        [](const SimulationConfig& c) { return ToJson(PlantTeam(c).payload.inertia); })
       .Default("`payload.inertia`");
+  t.Custom(
+       "payload_com", kVec3.type, "m",
+       "the plant's payload CoM in the payload frame, from its origin (the point the controller measures and "
+       "takes for the CoM, the handles' reference); plant srbd only",
+       [](const At& a, SimulationConfig& c) { c.mismatch.payload_com = kVec3.read(a); },
+       [](const SimulationConfig& c) { return ToJson<3>(PlantPayloadCom(c)); })
+      .Default("`[0, 0, 0]`");
 }
 
 std::string ParseName(const At& a) {

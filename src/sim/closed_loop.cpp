@@ -107,11 +107,23 @@ ClosedLoop::ClosedLoop(SimulationConfig config)
   delayed_active_ = mpc_->plan();
   delayed_pending_ = mpc_->plan();
   grasp_errors_.assign(Z(config_.team.num_robots()), 0.0);
+  measured_.assign(Z(config_.team.num_robots() + 1), BodyState{});
+  plant_com_B_ = PlantPayloadCom(config_);
+  if (config_.payload_estimation.enabled) {
+    estimator_ = std::make_unique<PayloadEstimator>(config_.team.payload, config_.team.gravity, 1.0 / config_.plant.rate,
+                                                    config_.payload_estimation);
+  }
   solve_ms_.reserve(Z(static_cast<int>(std::ceil(config_.duration * config_.mpc_rate)) + 8));
   plan_costs_.reserve(solve_ms_.capacity());
 }
 
 ClosedLoop::~ClosedLoop() = default;
+
+const TeamState& ClosedLoop::Measured() {
+  measured_ = plant_->state();  // same size: no allocation
+  if (plant_com_B_ != Vec3::Zero()) measured_[0] = BodyPointState(measured_[0], -plant_com_B_);  // O = C - R c
+  return measured_;
+}
 
 void ClosedLoop::SetTargets(const MpcPlan& plan) {
   const int R = config_.team.num_robots();
@@ -144,7 +156,19 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   std::vector<std::array<Vec3, kNumFeet>> feet0;
   TeamInput u0;
   InitialTeamState(config_, x0, feet0, u0);
-  plant_->Reset(x0, feet0);
+  {
+    // x0 is the controller's view, the payload at its frame's origin; the plant integrates its CoM.
+    TeamState x0_plant = x0;
+    x0_plant[0] = BodyPointState(x0[0], plant_com_B_);
+    plant_->Reset(x0_plant, feet0);
+  }
+  if (estimator_) {
+    estimator_->Reset(Measured()[0]);
+    mpc_->SetPayload(config_.team.payload.mass, Vec3::Zero());
+  }
+  const double sag_from = std::max(0.0, config_.duration - RunSummary::kSagWindow);
+  double sag_sum = 0.0;
+  long sag_samples = 0;
   solve_ms_.clear();
   plan_costs_.clear();
   sum.hand_wrench_peak.assign(plant_->applied().size(), RunSummary::HandWrenchPeak{});
@@ -184,8 +208,10 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
 
     if (!fatal && k < last_step && t >= next_mpc_time - 1e-9) {
       SendScheduledChanges(t);
+      if (estimator_) mpc_->SetPayload(estimator_->estimate().mass, estimator_->estimate().com_B);
+      const TeamState& measured = Measured();
       const auto t_solve = Clock::now();
-      const MpcPlan& plan = mpc_->Step(t, plant_->state(), plant_->feet_W());
+      const MpcPlan& plan = mpc_->Step(t, measured, plant_->feet_W());
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t_solve).count();
       const MpcStats& stats = mpc_->stats();
       ++sum.mpc_steps;
@@ -245,13 +271,24 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
         sum.velocity_error_max = std::max(sum.velocity_error_max, e_vel);
       }
     }
+    if (t >= sag_from - 1e-9) {
+      // The reference of the payload frame's origin: the modelled CoM's, moved back by the model's c.
+      const double z_ref_O = ref.p.z() - (ref.q * mpc_->payload_com()).z();
+      const double z_O = payload.p.z() - (payload.q * plant_com_B_).z();
+      if (std::isfinite(z_ref_O - z_O)) {
+        sag_sum += z_ref_O - z_O;
+        ++sag_samples;
+      }
+    }
     ++sum.plant_steps;
     for (size_t i = 0; i < sum.hand_wrench_peak.size(); ++i) {
       const RobotInput& a = plant_->applied()[i];
       sum.hand_wrench_peak[i].force = std::max(sum.hand_wrench_peak[i].force, a.f_h.norm());
       sum.hand_wrench_peak[i].torque = std::max(sum.hand_wrench_peak[i].torque, a.tau_h.norm());
     }
-    if (observer) observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw});
+    if (observer) {
+      observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw, estimator_ ? &estimator_->estimate() : nullptr});
+    }
 
     if (fatal) {
       sum.outcome = RunOutcome::kFailed;
@@ -264,6 +301,9 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       break;
     }
     plant_->Advance();
+    // The hands' wrenches of the step just taken (srbd: applied; mujoco: measured at the welds) and
+    // the motion they caused.
+    if (estimator_) estimator_->Update(Measured()[0], plant_->applied());
   }
   sum.wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
 
@@ -288,6 +328,9 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   sum.landings = plant_->landings();
   sum.fallback_landings = plant_->fallback_landings();
   sum.payload_final_position = plant_->state()[0].p;
+  sum.payload_sag_from = sag_from;
+  sum.payload_sag = sag_samples > 0 ? sag_sum / static_cast<double>(sag_samples) : std::numeric_limits<double>::quiet_NaN();
+  if (estimator_) sum.payload_estimate = estimator_->estimate();
   sum.plant = plant_->Kind();
   if (const FullBodyStatus* fb = plant_->full_body()) sum.full_body = *fb;
   if (!solve_ms_.empty()) {

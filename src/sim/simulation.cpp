@@ -26,8 +26,12 @@ TeamDescription PlantTeam(const SimulationConfig& config) {
   TeamDescription team = config.team;
   if (config.mismatch.payload_mass) team.payload.mass = *config.mismatch.payload_mass;
   if (config.mismatch.payload_inertia) team.payload.inertia = *config.mismatch.payload_inertia;
+  const Vec3 c = PlantPayloadCom(config);
+  for (HandAttachment& h : team.payload.handles) h.p_B0 -= c;  // the handles seen from the plant's CoM
   return team;
 }
+
+Vec3 PlantPayloadCom(const SimulationConfig& config) { return config.mismatch.payload_com.value_or(Vec3::Zero()); }
 
 bool IsPhysicalInertia(const Mat3& inertia) {
   Eigen::SelfAdjointEigenSolver<Mat3> es(0.5 * (inertia + inertia.transpose()));
@@ -64,6 +68,16 @@ std::string UsePhysicalPayloadInertia(SimulationConfig& config) {
 std::string SimulationConfig::Validate() const {
   if (auto e = ValidateTeam(team); !e.empty()) return e;
   if (auto e = ValidateTeam(PlantTeam(*this)); !e.empty()) return "mismatch: " + e;
+  if (mismatch.payload_com) {
+    const Vec3& c = *mismatch.payload_com;
+    if (!c.allFinite() || c.norm() > 0.5 * team.payload.size.maxCoeff()) {
+      std::ostringstream os;
+      os << "mismatch.payload_com must be finite and at most half the payload's largest extent ("
+         << 0.5 * team.payload.size.maxCoeff() << " m) from its centre (got |c| = " << c.norm() << " m)";
+      return os.str();
+    }
+    if (plant_model != "srbd" && c != Vec3::Zero()) return "mismatch.payload_com is only simulated on plant srbd";
+  }
   if (plant_model != "srbd" && plant_model != "mujoco") {
     return "plant.model must be \"srbd\" or \"mujoco\" (got \"" + plant_model + "\")";
   }

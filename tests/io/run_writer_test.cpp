@@ -194,6 +194,35 @@ for i, peak in enumerate(s['hand_wrench'], start=1):
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
 }
 
+TEST(RunWriter, PayloadEstimationAppendsItsColumnsAndSummarizesTheEstimateAndTheSag) {
+  Scenario scenario = LoadScenarioFile(TestScenario("short_push.yaml"));
+  const std::vector<std::string> without = TrajectoryColumns(scenario.config);
+  scenario.config.payload_estimation.enabled = true;
+  scenario.config.mismatch.payload_mass = 20.0;
+  const std::vector<std::string> with = TrajectoryColumns(scenario.config);
+  // Only appended: every existing column keeps its place.
+  ASSERT_EQ(with.size(), without.size() + 5);
+  EXPECT_TRUE(std::equal(without.begin(), without.end(), with.begin()));
+  EXPECT_EQ(with[without.size()], "payload.estimate.mass");
+  EXPECT_EQ(with.back(), "payload.estimate.mass_std");
+
+  const fs::path dir = FreshDir("estimate");
+  const RunSummary summary = RunInto(scenario, dir);
+  ASSERT_EQ(summary.outcome, RunOutcome::kCompleted);
+  const auto traj = Lines(ReadFile(dir / "trajectory.csv"));
+  EXPECT_EQ(SplitCsv(traj[0]), with);
+  const auto last = SplitCsv(traj.back());
+  ASSERT_EQ(last.size(), with.size());
+  ASSERT_TRUE(summary.payload_estimate.has_value());
+  EXPECT_NEAR(std::stod(last[without.size()]), summary.payload_estimate->mass, 1e-6 * summary.payload_estimate->mass);
+  const auto s = nlohmann::json::parse(ReadFile(dir / "summary.json"));
+  EXPECT_EQ(s["payload_estimate"]["plant_mass_kg"], 20.0);
+  EXPECT_EQ(s["payload_estimate"]["model_mass_kg"], 16.0);
+  EXPECT_NEAR(s["payload_estimate"]["mass_kg"].get<double>(), summary.payload_estimate->mass, 1e-9);
+  EXPECT_EQ(s["payload_sag"]["from_s"], 0.0);  // a 2 s run: the whole run is the window
+  EXPECT_NEAR(s["payload_sag"]["mean_m"].get<double>(), summary.payload_sag, 1e-12);
+}
+
 TEST(RunWriter, SameScenarioTwiceGivesAByteIdenticalTrajectory) {
   const Scenario scenario = LoadScenarioFile(TestScenario("short_push.yaml"));
   const fs::path a = FreshDir("det_a"), b = FreshDir("det_b");

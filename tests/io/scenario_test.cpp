@@ -173,6 +173,31 @@ TEST(ScenarioFiles, MismatchChangesOnlyThePlantsPayload) {
   EXPECT_EQ(PlantTeam(s.config).payload.inertia(1, 1), 30.0);
 }
 
+TEST(ScenarioFiles, PayloadEstimationAndAComMismatchLoad) {
+  const Scenario s = LoadScenarioText(std::string(kMinimal) +
+                                          "mismatch: {payload_com: [0.3, -0.02, 0]}\n"
+                                          "mpc: {payload_estimation: {enabled: true, time_constant: 3.5}}\n",
+                                      "e.yaml");
+  EXPECT_TRUE(s.config.payload_estimation.enabled);
+  EXPECT_EQ(s.config.payload_estimation.time_constant, 3.5);
+  EXPECT_EQ(PlantPayloadCom(s.config), Vec3(0.3, -0.02, 0.0));
+  // The plant's handles are seen from its CoM; the controller's stay.
+  EXPECT_EQ(PlantTeam(s.config).payload.handles[0].p_B0, Vec3(1.2 - 0.3, 0.02, 0.0));
+  EXPECT_EQ(s.config.team.payload.handles[0].p_B0, Vec3(1.2, 0.0, 0.0));
+  // Off by default; the round trip through config.json keeps both.
+  EXPECT_FALSE(LoadScenarioText(kMinimal, "m.yaml").config.payload_estimation.enabled);
+  const Scenario again = LoadScenarioText(ScenarioToJson(s), "config.json");
+  EXPECT_TRUE(again.config.payload_estimation.enabled);
+  EXPECT_EQ(PlantPayloadCom(again.config), PlantPayloadCom(s.config));
+}
+
+TEST(ScenarioErrors, BadPayloadEstimationAndComValuesAreNamed) {
+  const std::string bound = LoadError("bound.yaml", std::string(kMinimal) + "mpc: {payload_estimation: {mass_max: 0.5}}\n");
+  EXPECT_NE(bound.find("mass_max"), std::string::npos) << bound;
+  const std::string com = LoadError("com.yaml", std::string(kMinimal) + "mismatch: {payload_com: [3, 0, 0]}\n");
+  EXPECT_NE(com.find("payload_com"), std::string::npos) << com;
+}
+
 TEST(ScenarioFiles, RandomDitchesAreSeededInsideTheRangeAndSeparated) {
   auto load = [](int seed) {
     return LoadScenarioText(std::string(kMinimal) +

@@ -51,7 +51,12 @@ class ClosedLoop {
   MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
   std::vector<double> solve_ms_;
   std::vector<double> plan_costs_;  ///< cost of each MPC step's plan, for the median
+  /// The plant's state as the controller measures it: the payload at its frame's origin O.
+  const TeamState& Measured();
   std::vector<double> grasp_errors_;  ///< [robot-1], full-body plant
+  TeamState measured_;                ///< Measured()'s buffer
+  Vec3 plant_com_B_ = Vec3::Zero();   ///< the plant's payload CoM in B0 (mismatch.payload_com)
+  std::unique_ptr<PayloadEstimator> estimator_;  ///< null when estimation is off
   std::vector<GaitEvent> gait_events_;  ///< sorted by send time
   size_t next_gait_event_ = 0;
   size_t next_command_ = 0;             ///< index into config_.commands of the next one to send

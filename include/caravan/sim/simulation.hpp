@@ -10,6 +10,7 @@
 #include "caravan/gait/gait.hpp"
 #include "caravan/model/team.hpp"
 #include "caravan/mpc/mpc.hpp"
+#include "caravan/mpc/payload_estimator.hpp"
 #include "caravan/ocp/settings.hpp"
 #include "caravan/sim/failures.hpp"
 #include "caravan/sim/plant.hpp"
@@ -21,6 +22,14 @@ namespace caravan {
 struct ModelMismatch {
   std::optional<double> payload_mass;  ///< m^0 of the plant [kg]
   std::optional<Mat3> payload_inertia;  ///< I^0 of the plant, body frame [kg m^2]
+  /// c: where the plant's payload CoM lies in the payload frame B0, from the frame's origin O (the
+  /// point the controller's model takes for the CoM and the handles are given from) [m]. Only on plant
+  /// "srbd"; |c| at most half the payload's largest extent.
+  ///
+  /// Which point is measured: the controller is given the state of O (what a motion-capture marker
+  /// or the robots' kinematics at known handles give), never the CoM it cannot see; the srbd plant
+  /// integrates its CoM and the closed loop hands the controller O = C - R c (MeasuredPayloadState).
+  std::optional<Vec3> payload_com;
 };
 
 struct SimulationConfig {
@@ -30,6 +39,11 @@ struct SimulationConfig {
   std::vector<GaitSchedule> gaits;  ///< [robot-1]; shared by the controller and the plant
   CommandSchedule commands;         ///< payload velocity commands
   MpcSettings mpc;
+  /// Online payload estimation (scenario key mpc.payload_estimation): when enabled, a
+  /// PayloadEstimator runs at the plant rate on the hand wrenches the plant applied (srbd) or
+  /// measured at the welds (mujoco) and on the payload frame's measured motion, and every MPC step
+  /// hands its estimate to Mpc::SetPayload.
+  PayloadEstimatorSettings payload_estimation;
   double mpc_rate = 30.0;           ///< MPC updates per second [Hz]
   /// Apply each plan only once its solve time has elapsed in simulated time.
   bool delay_by_solve_time = false;
@@ -76,8 +90,11 @@ Mat3 SolidBoxInertia(double mass, const Vec3& size);
 /// roll within half a second there.
 std::string UsePhysicalPayloadInertia(SimulationConfig& config);
 
-/// The controller's team with the mismatched payload mass and inertia: the plant's truth.
+/// The controller's team with the mismatched payload mass and inertia, and the handles moved to be
+/// relative to the plant's CoM (p_B0 - c): the plant's truth.
 TeamDescription PlantTeam(const SimulationConfig& config);
+/// The plant's payload CoM offset c in B0 (mismatch.payload_com, zero when unset) [m].
+Vec3 PlantPayloadCom(const SimulationConfig& config);
 
 /// The team at rest in its nominal standing pose around the initial payload pose (rotated by the
 /// initial yaw), feet under the hips on the terrain; `u` carries the weights (used before a first plan).
@@ -94,6 +111,8 @@ struct PlantStepView {
   /// The controller's payload reference at the plant time (interpolated on the active plan's grid).
   const BodyState& payload_reference;
   double payload_reference_yaw;  ///< [rad]
+  /// The payload estimate after this row's step was sampled; null when estimation is off.
+  const PayloadEstimate* payload_estimate = nullptr;
 };
 
 /// What an observer sees after every MPC step.
@@ -179,6 +198,14 @@ struct RunSummary {
     double torque = 0.0;
   };
   std::vector<HandWrenchPeak> hand_wrench_peak;  ///< [robot-1]
+  /// Steady-state sag: the mean, over the plant steps from payload_sag_from on, of how far the payload
+  /// frame's origin O is below its reference (z*_O - z_O, the reference moved from the modelled CoM to
+  /// O) [m]; NaN when the run ended before. payload_sag_from = max(0, duration - kSagWindow).
+  double payload_sag = 0.0;
+  double payload_sag_from = 0.0;  ///< [s]
+  static constexpr double kSagWindow = 2.0;  ///< [s]
+  /// The last payload estimate, when estimation was on.
+  std::optional<PayloadEstimate> payload_estimate;
   Vec3 payload_final_position = Vec3::Zero();  ///< [m]
   std::string plant = "srbd";                  ///< Plant::Kind()
   /// The full-body plant's counters at the end (saturation, slip, grasp wrench); unset for srbd.
