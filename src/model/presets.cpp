@@ -281,11 +281,15 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
   details.hand_link = hand_link;
   details.hand_point = hand_point_L;
   details.com_T = lumped.com;
-  // Actuator limits from the URDFs' efforts: the hip-abduction joints, and the arm's weakest joint as a
-  // conservative bound on each axis of the hand torque.
+  // Actuator limits from the URDFs' efforts: the leg joints (the front-left leg's; Unitree legs are
+  // alike), and the arm's weakest joint as a conservative bound on each axis of the hand torque.
   if (const auto tree = ReadUrdf(details.urdf, &error)) {
+    static constexpr std::array<const char*, 3> kLegJoints = {"FL_hip_joint", "FL_thigh_joint",
+                                                              "FL_calf_joint"};
     for (const UrdfJoint& j : tree->joints) {
-      if (j.name == "FL_hip_joint" && j.effort > 0.0) robot.hip_torque_limit = j.effort;
+      for (int k = 0; k < 3; ++k) {
+        if (j.name == kLegJoints[static_cast<size_t>(k)] && j.effort > 0.0) robot.leg_torque_limit(k) = j.effort;
+      }
     }
   }
   if (const auto tree = ReadUrdf(arm_urdf, &error)) {
@@ -294,6 +298,21 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
       if (j.type != JointType::kFixed && j.effort > 0.0) weakest = std::min(weakest, j.effort);
     }
     robot.hand_torque_limit = weakest;
+    // The joints on the chain from the arm's root to the hand link, at the nominal pose, in the
+    // trunk frame and then relative to the lumped CoM (set below with the other positions).
+    std::set<std::string> chain;
+    for (std::string link = hand_link;;) {
+      chain.insert(link);
+      const auto it = arm->parent_link.find(link);
+      if (it == arm->parent_link.end()) break;
+      link = it->second;
+    }
+    for (const UrdfJoint& j : tree->joints) {
+      if (j.type != JointType::kRevolute || !chain.count(j.child) || !(j.effort > 0.0)) continue;
+      const Eigen::Isometry3d X_TJ = X_TA * arm->X_RL.at(j.child);  // the joint frame = its child's frame
+      robot.arm_joints.push_back(ArmJointLimit{j.name, (X_TJ.linear() * j.axis).normalized(), X_TJ.translation(),
+                                               j.effort});
+    }
   }
   for (int f = 0; f < kNumFeet; ++f) {
     const auto i = static_cast<size_t>(f);
@@ -301,6 +320,7 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
     details.foot_B[i] = quad->foot_T[i] - lumped.com;
   }
   robot.shoulder_B = X_TA * shoulder_A - lumped.com;
+  for (ArmJointLimit& j : robot.arm_joints) j.origin_B -= lumped.com;
   robot.hand_offset_B = X_TA * hand_A - lumped.com;
   double foot_z = 0.0;
   for (const auto& p : quad->foot_T) foot_z += p.z() / kNumFeet;

@@ -30,8 +30,8 @@ std::string ValidateTeam(const TeamDescription& team) {
   if (team.robots.empty()) return "team.robots is empty: a team needs at least one robot";
   for (size_t i = 0; i < team.robots.size(); ++i) {
     const RobotDescription& r = team.robots[i];
-    if (!(r.hip_torque_limit > 0.0) || !(r.hand_torque_limit > 0.0)) {
-      return "robots[" + std::to_string(i) + "]: hip_torque_limit and hand_torque_limit must be positive";
+    if (!(r.leg_torque_limit.minCoeff() > 0.0) || !(r.hand_torque_limit > 0.0)) {
+      return "robots[" + std::to_string(i) + "]: leg_torque_limit and hand_torque_limit must be positive";
     }
   }
   if (!IsFinite(team.gravity)) return "team.gravity is not finite";

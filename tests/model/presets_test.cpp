@@ -438,3 +438,55 @@ TEST(RobotPresets, BadValuesGiveMessagesNamingTheFileAndKey) {
 
 }  // namespace
 }  // namespace caravan
+
+namespace caravan {
+namespace {
+
+TEST(RobotPresets, LegTorqueLimitsAreTheUrdfEfforts) {
+  // Laikago 20/55/55 N m, A1 33.5 on every joint, Aliengo 35.278/35.278/44.4 (their URDFs' <limit effort>).
+  for (const auto& [name, limit] : {std::pair{"laikago", Vec3(20.0, 55.0, 55.0)}, {"a1", Vec3(33.5, 33.5, 33.5)},
+                                    {"aliengo", Vec3(35.278, 35.278, 44.4)}}) {
+    std::string error;
+    const auto r = LoadRobotPreset(name, &error);
+    ASSERT_TRUE(r) << error;
+    EXPECT_EQ(r->leg_torque_limit, limit) << name;
+  }
+}
+
+// The arm-joint rows of the hand-wrench limit are the virtual work of the wrench: tau_j = f . dp/dq_j
+// + tau . omega_j with the hand point's motion taken from the arm URDF's chain at perturbed angles.
+TEST(RobotPresets, ArmJointLoadsAreTheVirtualWorkOfTheHandWrench) {
+  std::string error;
+  const auto details = LoadRobotPresetDetails("laikago", &error);
+  ASSERT_TRUE(details) << error;
+  const RobotDescription& r = details->robot;
+  ASSERT_EQ(r.arm_joints.size(), 6u);  // joint1 .. joint6 of the Z1
+  const auto hand_pose = [&](const std::map<std::string, double>& q) {
+    const auto arm = LumpUrdf(details->arm_urdf, q, nullptr);
+    EXPECT_TRUE(arm);
+    return Eigen::Isometry3d(details->arm_mount * arm->X_RL.at(details->hand_link));
+  };
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 50.0);
+  const Vec3 f(n(rng), n(rng), n(rng)), tau(0.1 * n(rng), 0.1 * n(rng), 0.1 * n(rng));
+  double largest = 0.0;
+  for (const ArmJointLimit& joint : r.arm_joints) {
+    const double h = 1e-6;
+    auto plus = details->arm_joints, minus = details->arm_joints;
+    plus[joint.name] += h;
+    minus[joint.name] -= h;
+    const Eigen::Isometry3d Xp = hand_pose(plus), Xm = hand_pose(minus);
+    const Vec3 dp = (Xp * details->hand_point - Xm * details->hand_point) / (2 * h);
+    const Eigen::AngleAxisd rot(Xp.linear() * Xm.linear().transpose());
+    const Vec3 omega = rot.angle() * rot.axis() / (2 * h);
+    const double expected = f.dot(dp) + tau.dot(omega);
+    const Vec3 c = joint.axis_B.cross(r.hand_offset_B - joint.origin_B);
+    EXPECT_NEAR(c.dot(f) + joint.axis_B.dot(tau), expected, 1e-5 * (1.0 + std::abs(expected))) << joint.name;
+    EXPECT_DOUBLE_EQ(joint.effort, joint.name == "joint2" ? 60.0 : 30.0) << joint.name;
+    largest = std::max(largest, std::abs(expected));
+  }
+  EXPECT_GT(largest, 1.0);  // the wrench loads the arm
+}
+
+}  // namespace
+}  // namespace caravan

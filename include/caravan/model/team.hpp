@@ -20,6 +20,16 @@ inline std::array<Vec3, kNumFeet> ZeroVec3s() {
   return {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
 }
 
+/// One arm joint at the arm's nominal pose (body frame, relative to the CoM), for the hand-wrench
+/// limit: the wrench (f_h, tau_h) at the hand's default position r^_h loads it with the moment
+/// tau_j = a . (tau_h + (r^_h - o) x f_h), which must stay within the joint's effort.
+struct ArmJointLimit {
+  std::string name;              ///< the URDF joint
+  Vec3 axis_B = Vec3::UnitZ();   ///< a: unit axis, body frame
+  Vec3 origin_B = Vec3::Zero();  ///< o: a point on the axis, relative to the CoM, body frame [m]
+  double effort = 0.0;           ///< [N m]
+};
+
 /// One one-armed quadruped, lumped into a single rigid body (Assumptions 1 and 2).
 struct RobotDescription {
   std::string name = "robot";
@@ -31,11 +41,15 @@ struct RobotDescription {
   double arm_reach = 0.4;                           ///< l_h: shoulder-to-hand limit of (8b) [m]
   Vec3 hand_offset_B = Vec3(0.25, 0.0, 0.35);       ///< r^_h: default hand position, body frame
   double nominal_height = 0.42;                     ///< CoM height over flat ground at nominal stance [m]
-  /// Actuator limits (ConstraintSwitches::actuator): the hip-abduction joints' torque and each axis of
-  /// the hand torque [N m]; infinity: none. Presets take them from their URDFs' efforts.
-  double hip_torque_limit = std::numeric_limits<double>::infinity();
+  /// Actuator limits (ConstraintSwitches::actuator) [N m]; infinity: none. Presets take them from
+  /// their URDFs' efforts. leg_torque_limit: the leg joints (hip abduction, hip flexion, knee), the
+  /// same on every leg; hand_torque_limit: each axis of the hand torque.
+  Vec3 leg_torque_limit = Vec3::Constant(std::numeric_limits<double>::infinity());
   double hand_torque_limit = std::numeric_limits<double>::infinity();
-  // Kinematics used only to draw the legs (the controller never sees joints).
+  /// The arm's joints from its base to the hand at the nominal pose (presets: from the arm URDF);
+  /// empty: no arm-joint limit, only the box hand_torque_limit.
+  std::vector<ArmJointLimit> arm_joints;
+  // Leg kinematics (model/leg_kinematics.hpp): drawing, the joint-torque report and the actuator limits.
   double hip_offset = 0.0;                  ///< lateral hip-to-thigh offset [m]
   double thigh_length = 0.25;               ///< [m]
   double calf_length = 0.25;                ///< [m]
