@@ -559,6 +559,9 @@ void FillWeights(Table<CostWeights>& t) {
   t.Field("W_tau", kPositiveVec3, AT(W_tau), "", "(13b) hand torques");
   t.Field("w0", kPositive, AT(w0), "", "payload priority w^0");
   t.Field("wN", kPositive, AT(wN), "", "terminal weight w_N");
+  t.Field("squeeze", kNonNegative, AT(w_squeeze), "1/N²",
+          "internal squeeze: the part of the hand forces with zero net wrench on the payload (not in the "
+          "paper); 0: off");
 }
 
 void FillPenaltySettings(Table<PenaltySettings>& t) {
@@ -604,8 +607,9 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
   t.Field("ditches", kBool, AT(ditches), "", "(11) no stance foot in a ditch");
   t.Field("regions", kBool, AT(regions), "", "stance feet inside the allowed regions");
   t.Field("actuator", kBool, AT(actuator), "",
-          "stance hip-abduction torques and hand torques within the robots' hip_torque_limit and "
-          "hand_torque_limit (not in the paper)");
+          "stance legs' joint torques within the robots' hip/thigh/calf_torque_limit, hand torques within "
+          "hand_torque_limit and the arm joints' loads from the hand wrench within their URDF efforts "
+          "(not in the paper)");
 }
 
 void FillTolerances(Table<ConstraintTolerances>& t) {
@@ -906,15 +910,22 @@ void FillRobot(Table<RobotEntry>& t) {
                                      return kPositive.read(a);
                                    },
                                    [](const double& v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }};
-  t.Field("hip_torque_limit", kLimitOrNone, AT(robot.hip_torque_limit), "N m",
+  t.Field("hip_torque_limit", kLimitOrNone, AT(robot.leg_torque_limit(0)), "N m",
           "hip-abduction joint torque limit (mpc.constraints.actuator); null: none")
+      .Default("the preset URDF's effort, else none");
+  t.Field("thigh_torque_limit", kLimitOrNone, AT(robot.leg_torque_limit(1)), "N m",
+          "hip-flexion (thigh) joint torque limit (mpc.constraints.actuator); null: none")
+      .Default("the preset URDF's effort, else none");
+  t.Field("calf_torque_limit", kLimitOrNone, AT(robot.leg_torque_limit(2)), "N m",
+          "knee (calf) joint torque limit (mpc.constraints.actuator); null: none")
       .Default("the preset URDF's effort, else none");
   t.Field("hand_torque_limit", kLimitOrNone, AT(robot.hand_torque_limit), "N m",
           "limit on each axis of the hand torque (mpc.constraints.actuator); null: none")
       .Default("the arm URDF's smallest joint effort, else none");
-  t.Field("hip_offset", kNonNegative, AT(robot.hip_offset), "m", "lateral hip-to-thigh (drawing only)");
-  t.Field("thigh_length", kPositive, AT(robot.thigh_length), "m", "drawing only");
-  t.Field("calf_length", kPositive, AT(robot.calf_length), "m", "drawing only");
+  t.Field("hip_offset", kNonNegative, AT(robot.hip_offset), "m",
+          "lateral hip-to-thigh (drawing, joint torques)");
+  t.Field("thigh_length", kPositive, AT(robot.thigh_length), "m", "drawing, joint torques");
+  t.Field("calf_length", kPositive, AT(robot.calf_length), "m", "drawing, joint torques");
   t.Field("body_size", kPositiveVec3, AT(robot.body_size), "m", "trunk box (drawing only)");
   t.Custom(
        "gait", "name | map | list of maps", "", "see below",

@@ -35,6 +35,9 @@ std::string OcpSettings::Validate() const {
   if (!PositiveVec(w.W_tau)) return "mpc.weights.W_tau must be positive";
   if (!(w.w0 > 0.0)) return "mpc.weights.w0 must be positive";
   if (!(w.wN > 0.0)) return "mpc.weights.wN must be positive";
+  if (!(w.w_squeeze >= 0.0) || !std::isfinite(w.w_squeeze)) {
+    return "mpc.weights.squeeze must be non-negative and finite";
+  }
   for (int f = 0; f < kNumPenaltyFamilies; ++f) {
     const PenaltySettings& p = penalty.family[static_cast<size_t>(f)];
     const std::string key = std::string("mpc.penalty.") + ToString(static_cast<PenaltyFamily>(f));

@@ -11,6 +11,7 @@
 #include <set>
 #include <string>
 
+#include "caravan/model/leg_kinematics.hpp"
 #include "caravan/ocp/penalty.hpp"
 #include "caravan/ocp/problem.hpp"
 #include "caravan/ocp/references.hpp"
@@ -35,8 +36,14 @@ void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   TeamDescription team = testing::BeamTeam(kR);
   for (RobotDescription& r : team.robots) {  // actuator limits on: their term writes residuals too
-    r.hip_torque_limit = 20.0;
+    r.leg_torque_limit = Vec3(20.0, 55.0, 55.0);
+    r.hip_offset = 0.04;
     r.hand_torque_limit = 30.0;
+    // Four arm joints: two blocks of rows (3 + 1), axes not along the body axes.
+    r.arm_joints = {{"j1", Vec3(0.0, 0.0, 1.0), Vec3(0.2, 0.0, 0.1), 30.0},
+                    {"j2", Vec3(0.0, 1.0, 0.0), Vec3(0.2, 0.0, 0.15), 60.0},
+                    {"j3", Vec3(0.0, 0.6, 0.8), Vec3(-0.1, 0.02, 0.4), 30.0},
+                    {"j4", Vec3(0.8, 0.0, 0.6), Vec3(0.15, 0.0, 0.35), 30.0}};
   }
   Terrain terrain;
   terrain.height = std::make_shared<RampTerrain>(0.6, 0.4, 0.5);
@@ -50,6 +57,7 @@ void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0) {
   settings.penalty[PenaltyFamily::kDitch].eps = 10.0;
   settings.penalty[PenaltyFamily::kRegion].eps = 10.0;
   settings.constraints.actuator = true;
+  settings.weights.w_squeeze = 1e-3;  // the internal-squeeze cost writes residuals too
   settings.ditch_margin = ditch_margin;
   pb.ocp.Setup(team, terrain, settings);
   std::vector<GaitSchedule> gaits{GaitSchedule(Gait::Trot()), GaitSchedule(Gait::Crawl(), 0.3)};
@@ -202,7 +210,8 @@ TEST(Terms, StandardListNamesEveryTermOnceWithItsEquation) {
   }
   for (const char* expected : {"body_tracking", "foothold_tracking", "foot_force_regularization",
                                "landing_regularization", "hand_wrench_regularization", "arm_reach", "leg_reach",
-                               "ditch_avoidance", "allowed_regions", "unilateral", "friction_pyramid", "actuator_limits"}) {
+                               "ditch_avoidance", "allowed_regions", "unilateral", "friction_pyramid", "actuator_limits",
+                               "internal_squeeze"}) {
     EXPECT_EQ(names.count(expected), 1u) << expected;
   }
 }
@@ -246,6 +255,81 @@ TEST(Terms, EveryTermsJacobianMatchesCentralDifferencesAtEveryStage) {
   EXPECT_GT(differing_bits, compared / 2) << "of " << compared << " nonzero entries";
   // ... and every term was exercised.
   for (const auto& term : StandardTerms()) EXPECT_EQ(written.count(term->name()), 1u) << term->name() << " wrote nothing";
+}
+
+// The squeeze of two hands is the equal and opposite pair along the line between the handles: it costs
+// w |f|^2 per hand, and a pair that only moves the payload (equal forces) costs nothing.
+TEST(Terms, InternalSqueezeIsTheEqualAndOppositePairAlongTheHandles) {
+  Problem pb;
+  Build(pb, 1);
+  const StageTerm* squeeze = nullptr;
+  for (const auto& t : pb.ocp.model().terms) {
+    if (std::string(t->name()) == "internal_squeeze") squeeze = t.get();
+  }
+  ASSERT_NE(squeeze, nullptr);
+  const double w = pb.ocp.model().settings.weights.w_squeeze;
+  const auto cost = [&](const Vec3& f1, const Vec3& f2) {
+    pb.it.u[0][0].f_h = f1;
+    pb.it.u[0][1].f_h = f2;
+    double c = 0.0;
+    for (const Block& b : Record(pb.ocp, *squeeze, pb.it, 0)) c += (b.weight.array() * b.h.array().square()).sum();
+    return c;
+  };
+  const Quat& q0 = pb.ocp.references()[0].x[0].q;
+  const auto& handles = pb.ocp.model().team.payload.handles;
+  const Vec3 e = (q0 * (handles[0].p_B0 - handles[1].p_B0)).normalized();
+  EXPECT_NEAR(cost(120.0 * e, -120.0 * e), w * 2.0 * 120.0 * 120.0, 1e-9);
+  EXPECT_NEAR(cost(Vec3(30.0, -40.0, 150.0), Vec3(30.0, -40.0, 150.0)), 0.0, 1e-12);
+  // A lift with a twist (opposite vertical forces make a moment, not a squeeze) adds nothing either.
+  const Vec3 lift(0.0, 0.0, 80.0), twist = 20.0 * e.unitOrthogonal();
+  EXPECT_NEAR(cost(lift + twist, lift - twist), 0.0, 1e-12);
+  // Squeeze on top of a lift: only the squeeze costs.
+  EXPECT_NEAR(cost(lift + twist + 50.0 * e, lift - twist - 50.0 * e), w * 2.0 * 2500.0, 1e-9);
+}
+
+// The actuator rows of a stance leg are +-tau - limit with tau the leg's joint torques.
+TEST(Terms, ActuatorRowsAreTheStanceLegsJointTorques) {
+  Problem pb;
+  Build(pb, 2);
+  const OcpModel& model = pb.ocp.model();
+  const StageTerm* actuator = nullptr;
+  for (const auto& t : model.terms) {
+    if (std::string(t->name()) == "actuator_limits") actuator = t.get();
+  }
+  ASSERT_NE(actuator, nullptr);
+  const int k = 1;
+  StageWorkspace ws;
+  ws.Resize(model);
+  struct Null final : ResidualSink {
+    void LeastSquares(const Residual&) override {}
+    void Inequality(PenaltyFamily, const Residual&) override {}
+  } null;
+  EvaluateTerms(model, pb.ocp.schedule(), pb.it, k, ws, null);
+  const std::vector<Block> blocks = Record(pb.ocp, *actuator, pb.it, k);
+  size_t b = 0;
+  int legs = 0;
+  for (int i = 1; i <= kR; ++i) {
+    const RobotDescription& robot = model.team.robots[Z(i - 1)];
+    const BodyState& x = pb.it.x[Z(k)][Z(i)];
+    for (int f = 0; f < kNumFeet; ++f) {
+      if (!pb.ocp.schedule().contacts[Z(k)][Z(i - 1)][Z(f)]) continue;
+      Vec3 tau;
+      const Vec3 r_W = ws.p_WF[Z(4 * (i - 1) + f)] - x.p;
+      ASSERT_EQ(StanceLegTorques(robot, f, x.q.toRotationMatrix(), r_W, pb.it.u[Z(k)][Z(i - 1)].f_W[Z(f)], &tau),
+                LegIkStatus::kOk);
+      ASSERT_LT(b + 1, blocks.size());
+      ASSERT_EQ(blocks[b].rows, 3);
+      for (int j = 0; j < 3; ++j) {
+        EXPECT_NEAR(blocks[b].h(j), tau(j) - robot.leg_torque_limit(j), 1e-9);
+        EXPECT_NEAR(blocks[b + 1].h(j), -tau(j) - robot.leg_torque_limit(j), 1e-9);
+      }
+      b += 2;
+      ++legs;
+    }
+    b += 2 + 4;  // the hand-torque box (+-) and the four arm joints in two blocks (+-)
+  }
+  EXPECT_EQ(b, blocks.size());
+  EXPECT_GT(legs, 0);
 }
 
 // mpc.ditch_margin widens every ditch on both sides: each ditch residual grows by exactly the margin,

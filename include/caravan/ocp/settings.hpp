@@ -20,6 +20,9 @@ struct CostWeights {
   Vec3 W_tau = Vec3::Constant(1e-8);     ///< (13b) hand torques
   double w0 = 10.0;                      ///< payload priority w^0
   double wN = 10.0;                      ///< terminal weight w_N
+  /// Internal squeeze between the hands (not in the paper; issue 10): w |P F|^2 on the part of the hand
+  /// forces with zero net wrench on the payload [1/N^2]; 0: off.
+  double w_squeeze = 0.0;
 };
 
 /// The C2 penalty (15) as corrected in DESIGN §2: stiffness K [cost / unit^2], blend width eps [unit],
@@ -62,9 +65,10 @@ struct ConstraintSwitches {
   bool friction = true;    ///< (10)
   bool ditches = true;     ///< (11)
   bool regions = true;     ///< convex allowed regions
-  /// Actuator limits (not in the paper): each stance leg's hip-abduction torque and each hand's torque
-  /// within the robot's hip_torque_limit and hand_torque_limit. Off by default: the paper's plans
-  /// assume unlimited hands and legs.
+  /// Actuator limits (not in the paper): each stance leg's three joint torques (closed-form leg, model/
+  /// leg_kinematics.hpp) within the robot's leg_torque_limit, each axis of each hand torque within its
+  /// hand_torque_limit, and each arm joint's load from the hand wrench at the nominal arm pose within its
+  /// effort. Off by default: the paper's plans assume unlimited hands and legs.
   bool actuator = false;
 };
 

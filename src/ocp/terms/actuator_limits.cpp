@@ -1,14 +1,23 @@
+#include <algorithm>
 #include <cmath>
 
+#include "caravan/model/leg_kinematics.hpp"
 #include "terms.hpp"
 
 namespace caravan::terms {
 namespace {
 
-/// Actuator limits (not in the paper; issue 10): each stance foot's ground force needs a hip-abduction
-/// torque equal to its moment about the hip's x axis, tau = (R e_x) . ((p_f - p - R hip) x f), and it
-/// must stay within hip_torque_limit: +-tau - limit <= 0. Each axis of each hand torque stays within
-/// hand_torque_limit: +-tau_h - limit <= 0 (a conservative box from the arm's weakest joint).
+/// Actuator limits (not in the paper; issue 10).
+/// Legs: each stance foot's ground force f needs the joint torques tau = -J(q)' R' f (leg_kinematics.hpp)
+/// at the joints q = IK(R' (p_f - p) - r_hip) of the closed-form 3-joint leg, and each must stay within
+/// the robot's leg_torque_limit: +-tau_j - limit_j <= 0. A foot the leg cannot reach (or a singular
+/// leg) writes no rows here: the leg reach (8a) is what keeps it in range.
+/// Hand: each axis of each hand torque stays within hand_torque_limit: +-tau_h - limit <= 0 (a box
+/// from the arm's weakest joint, for robots without arm kinematics); and, with the arm's joints known
+/// (RobotDescription::arm_joints), each joint's load from the hand wrench at the nominal arm pose,
+/// tau_j = a_j . (tau_h + (r^_h - o_j) x f_h) in the body frame, stays within its effort:
+/// +-tau_j - effort_j <= 0, a polytope of hand wrenches the arm can hold (the arm's own weight and the
+/// arm's motion away from the nominal pose are not modelled).
 class ActuatorLimits final : public NamedTerm {
  public:
   ActuatorLimits() : NamedTerm("actuator_limits", "-", true) {}
@@ -20,31 +29,55 @@ class ActuatorLimits final : public NamedTerm {
       const RobotDescription& robot = v.model.team.robots[static_cast<size_t>(i - 1)];
       const BodyState& xi = v.it.x[static_cast<size_t>(v.k)][static_cast<size_t>(i)];
       const RobotOcpInput& u = v.it.u[static_cast<size_t>(v.k)][static_cast<size_t>(i - 1)];
-      const Mat3& Ri = v.Rotation(i);
-      if (std::isfinite(robot.hip_torque_limit)) {
-        const Vec3 a = Ri.col(0);  // the hip-abduction axis, world
-        for (int f = 0; f < kNumFeet; ++f) {
-          if (!v.InStance(i, f)) continue;
-          const Vec3& hip = robot.hip_B[static_cast<size_t>(f)];
-          const Vec3& force = u.f_W[static_cast<size_t>(f)];
-          const Vec3 d = v.FootWorld(i, f) - xi.p - Ri * hip;
-          const double tau = a.dot(d.cross(force));
-          const Vec3 f_x_a = force.cross(a);  // d tau / d d
-          for (const double sign : {1.0, -1.0}) {
-            r.Reset(1);
-            r.h(0) = sign * tau - robot.hip_torque_limit;
-            if (jac) {
-              r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3) = sign * a.cross(d).transpose();
-              r.AddVar(false, RobotStateOffset(i) + kTangentP, 3) = -sign * f_x_a.transpose();
-              // Right perturbation R Exp(dtheta): da = -R [e_x]x dtheta, dd = R [hip]x dtheta.
-              r.AddVar(false, RobotStateOffset(i) + kTangentTheta, 3) =
-                  sign * (-(d.cross(force)).transpose() * Ri * Skew(Vec3::UnitX()) +
-                          f_x_a.transpose() * Ri * Skew(hip));
-              r.AddVar(false, RobotFootStateOffset(i, f), 2) =
-                  sign * (FootTangent(v.FootTerrain(i, f)).transpose() * f_x_a).transpose();
-            }
-            sink.Inequality(PenaltyFamily::kActuator, r);
+      const Mat3& R_WB = v.Rotation(i);
+      // The joints with a finite limit, in row order.
+      std::array<int, 3> joint{};
+      int rows = 0;
+      for (int j = 0; j < 3; ++j) {
+        if (std::isfinite(robot.leg_torque_limit(j))) joint[static_cast<size_t>(rows++)] = j;
+      }
+      for (int f = 0; rows > 0 && f < kNumFeet; ++f) {
+        if (!v.InStance(i, f)) continue;
+        const LegGeometry leg = LegOf(robot, f);
+        const Vec3 d_B = R_WB.transpose() * (v.FootWorld(i, f) - xi.p);  // foot rel. CoM, body axes
+        const Vec3 p_H = d_B - robot.hip_B[static_cast<size_t>(f)];
+        Vec3 q;
+        if (LegInverse(leg, p_H, &q) != LegIkStatus::kOk) continue;
+        const Mat3 J = LegJacobian(leg, q);
+        if (!(std::abs(J.determinant()) > 1e-9)) continue;  // straight knee or foot on the abduction axis
+        const Vec3& f_W = u.f_W[static_cast<size_t>(f)];
+        const Vec3 f_B = R_WB.transpose() * f_W;
+        const Vec3 tau = -J.transpose() * f_B;  // tau = -J' f
+        Mat3 dtau_df, dtau_dp, dtau_dtheta, dtau_dpH;
+        Mat32 dtau_dfoot;
+        if (jac) {
+          // q = IK(p_H): dq/dp_H = J^-1. Right perturbation R Exp(dtheta): d(R' a) = [R' a]x dtheta.
+          dtau_dpH.noalias() = LegTorquesJacobian(leg, q, f_B) * J.inverse();
+          dtau_df.noalias() = -J.transpose() * R_WB.transpose();
+          dtau_dp.noalias() = -dtau_dpH * R_WB.transpose();
+          dtau_dtheta.noalias() = -J.transpose() * Skew(f_B) + dtau_dpH * Skew(d_B);
+          dtau_dfoot.noalias() = dtau_dpH * R_WB.transpose() * FootTangent(v.FootTerrain(i, f));
+        }
+        for (const double sign : {1.0, -1.0}) {
+          r.Reset(rows);
+          for (int n = 0; n < rows; ++n) {
+            const int j = joint[static_cast<size_t>(n)];
+            r.h(n) = sign * tau(j) - robot.leg_torque_limit(j);
           }
+          if (jac) {
+            auto df = r.AddVar(true, RobotInputOffset(i) + kOcpForce + 3 * f, 3);
+            auto dp = r.AddVar(false, RobotStateOffset(i) + kTangentP, 3);
+            auto dth = r.AddVar(false, RobotStateOffset(i) + kTangentTheta, 3);
+            auto dfoot = r.AddVar(false, RobotFootStateOffset(i, f), 2);
+            for (int n = 0; n < rows; ++n) {
+              const int j = joint[static_cast<size_t>(n)];
+              df.row(n) = sign * dtau_df.row(j);
+              dp.row(n) = sign * dtau_dp.row(j);
+              dth.row(n) = sign * dtau_dtheta.row(j);
+              dfoot.row(n) = sign * dtau_dfoot.row(j);
+            }
+          }
+          sink.Inequality(PenaltyFamily::kActuator, r);
         }
       }
       if (std::isfinite(robot.hand_torque_limit)) {
@@ -53,6 +86,38 @@ class ActuatorLimits final : public NamedTerm {
           for (int k = 0; k < 3; ++k) r.h(k) = sign * u.tau_h[k] - robot.hand_torque_limit;
           if (jac) r.AddVar(true, RobotInputOffset(i) + kOcpHandTorque, 3) = sign * Mat3::Identity();
           sink.Inequality(PenaltyFamily::kActuator, r);
+        }
+      }
+      // Arm joints at the nominal pose: tau_j = c_j . f_B + a_j . tau_B with c_j = a_j x (r^_h - o_j),
+      // body frame, in blocks of up to 3 joints.
+      const int num_arm = static_cast<int>(robot.arm_joints.size());
+      if (num_arm > 0) {
+        const Vec3 f_B = R_WB.transpose() * u.f_h;
+        const Vec3 t_B = R_WB.transpose() * u.tau_h;
+        for (int first = 0; first < num_arm; first += 3) {
+          const int n = std::min(3, num_arm - first);
+          for (const double sign : {1.0, -1.0}) {
+            r.Reset(n);
+            for (int m = 0; m < n; ++m) {
+              const ArmJointLimit& joint_m = robot.arm_joints[static_cast<size_t>(first + m)];
+              const Vec3 c = joint_m.axis_B.cross(robot.hand_offset_B - joint_m.origin_B);
+              r.h(m) = sign * (c.dot(f_B) + joint_m.axis_B.dot(t_B)) - joint_m.effort;
+            }
+            if (jac) {
+              auto df = r.AddVar(true, RobotInputOffset(i) + kOcpHandForce, 3);
+              auto dt = r.AddVar(true, RobotInputOffset(i) + kOcpHandTorque, 3);
+              auto dth = r.AddVar(false, RobotStateOffset(i) + kTangentTheta, 3);
+              for (int m = 0; m < n; ++m) {
+                const ArmJointLimit& joint_m = robot.arm_joints[static_cast<size_t>(first + m)];
+                const Vec3 c = joint_m.axis_B.cross(robot.hand_offset_B - joint_m.origin_B);
+                df.row(m) = sign * c.transpose() * R_WB.transpose();
+                dt.row(m) = sign * joint_m.axis_B.transpose() * R_WB.transpose();
+                // d(R' v) = [R' v]x dtheta for a right perturbation.
+                dth.row(m) = sign * (c.transpose() * Skew(f_B) + joint_m.axis_B.transpose() * Skew(t_B));
+              }
+            }
+            sink.Inequality(PenaltyFamily::kActuator, r);
+          }
         }
       }
     }

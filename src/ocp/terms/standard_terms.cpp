@@ -9,6 +9,7 @@ TermList StandardTerms() {
   terms.push_back(terms::MakeFootForceRegularization());
   terms.push_back(terms::MakeLandingRegularization());
   terms.push_back(terms::MakeHandWrenchRegularization());
+  terms.push_back(terms::MakeInternalSqueeze());
   terms.push_back(terms::MakeArmReach());
   terms.push_back(terms::MakeLegReach());
   terms.push_back(terms::MakeDitchAvoidance());

@@ -17,7 +17,8 @@ std::unique_ptr<const StageTerm> MakeLegReach();            // (8a)
 std::unique_ptr<const StageTerm> MakeDitchAvoidance();      // (11)
 std::unique_ptr<const StageTerm> MakeAllowedRegions();      // convex regions
 std::unique_ptr<const StageTerm> MakeUnilateral();          // (9)
-std::unique_ptr<const StageTerm> MakeActuatorLimits();      // hip-abduction and hand torque limits
+std::unique_ptr<const StageTerm> MakeActuatorLimits();      // leg joint, hand and arm joint torque limits
+std::unique_ptr<const StageTerm> MakeInternalSqueeze();     // internal squeeze between the hands
 std::unique_ptr<const StageTerm> MakeFrictionPyramid();     // (10)
 
 /// A term with a fixed name and equation; subclasses implement Evaluate.
