@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "caravan/model/leg_kinematics.hpp"
 #include "caravan/sim/mujoco_model.hpp"
 #include "caravan/sim/plant.hpp"
 
@@ -260,6 +261,21 @@ std::string SummaryToJson(const Scenario& scenario, const RunSummary& s, const R
       hands.push_back(Json{{"max_force_N", h.force}, {"max_torque_Nm", h.torque}});
     }
     j["hand_wrench"] = hands;  // [robot-1]
+    Json legs = Json::array();
+    for (const RunSummary::JointTorquePeak& p : s.joint_torque_peak) {
+      Json torque = Json::object(), ratio = Json::object(), limit = Json::object();
+      for (int k = 0; k < 3; ++k) {
+        const char* name = kLegJointKindNames[static_cast<size_t>(k)];
+        torque[name] = p.torque(k);
+        limit[name] = std::isfinite(p.limit(k)) ? Json(p.limit(k)) : Json(nullptr);
+        ratio[name] = std::isfinite(p.limit(k)) ? p.torque(k) / p.limit(k) : 0.0;
+      }
+      legs.push_back(Json{{"max_Nm", torque},
+                          {"limit_Nm", limit},
+                          {"max_ratio", ratio},
+                          {"unreachable_foot_steps", p.unreachable_steps}});
+    }
+    j["joint_torque"] = legs;  // [robot-1]
   }
   j["plant"] = s.plant;
   if (s.full_body) {

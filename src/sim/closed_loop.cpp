@@ -1,5 +1,6 @@
 #include "caravan/sim/closed_loop.hpp"
 
+#include "caravan/model/leg_kinematics.hpp"
 #include "caravan/sim/mujoco_plant.hpp"
 
 #include <algorithm>
@@ -138,6 +139,37 @@ void ClosedLoop::SendScheduledChanges(double time) {
   }
 }
 
+void ClosedLoop::AccumulateJointTorques(std::vector<RunSummary::JointTorquePeak>& peaks) const {
+  if (const FullBodyStatus* fb = plant_->full_body()) {
+    // The actuators' applied torques: 12 leg joints first, LF RF LH RH x (hip, thigh, calf).
+    for (size_t i = 0; i < peaks.size() && i < fb->robots.size(); ++i) {
+      const FullBodyRobotStatus& st = fb->robots[i];
+      for (size_t n = 0; n < 12 && n < st.tau.size(); ++n) {
+        const int j = static_cast<int>(n % 3);
+        peaks[i].torque(j) = std::max(peaks[i].torque(j), std::abs(st.tau[n]));
+        if (n < st.tau_limit.size()) peaks[i].limit(j) = st.tau_limit[n];
+      }
+    }
+    return;
+  }
+  // srbd: the applied ground forces through the closed-form leg at the plant's trunk and feet.
+  for (size_t i = 0; i < peaks.size(); ++i) {
+    const RobotInput& a = plant_->applied()[i];
+    const Mat3 R_WB = plant_->state()[i + 1].q.toRotationMatrix();
+    for (int f = 0; f < kNumFeet; ++f) {
+      const Vec3& f_W = a.f_W[static_cast<size_t>(f)];
+      if (f_W.squaredNorm() == 0.0) continue;  // swing foot
+      Vec3 tau = Vec3::Zero();
+      if (StanceLegTorques(plant_->team().robots[i], f, R_WB, a.r_W[static_cast<size_t>(f)], f_W, &tau) !=
+          LegIkStatus::kOk) {
+        ++peaks[i].unreachable_steps;
+        continue;
+      }
+      peaks[i].torque = peaks[i].torque.cwiseMax(tau.cwiseAbs());
+    }
+  }
+}
+
 RunSummary ClosedLoop::Run(RunObserver* observer) {
   RunSummary sum;
   TeamState x0;
@@ -148,6 +180,10 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   solve_ms_.clear();
   plan_costs_.clear();
   sum.hand_wrench_peak.assign(plant_->applied().size(), RunSummary::HandWrenchPeak{});
+  sum.joint_torque_peak.assign(plant_->applied().size(), RunSummary::JointTorquePeak{});
+  for (size_t i = 0; i < sum.joint_torque_peak.size(); ++i) {
+    sum.joint_torque_peak[i].limit = plant_->team().robots[i].leg_torque_limit;
+  }
 
   const long last_step = std::lround(config_.duration * config_.plant.rate);
   const double mpc_period = 1.0 / config_.mpc_rate;
@@ -251,6 +287,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       sum.hand_wrench_peak[i].force = std::max(sum.hand_wrench_peak[i].force, a.f_h.norm());
       sum.hand_wrench_peak[i].torque = std::max(sum.hand_wrench_peak[i].torque, a.tau_h.norm());
     }
+    AccumulateJointTorques(sum.joint_torque_peak);
     if (observer) observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw});
 
     if (fatal) {

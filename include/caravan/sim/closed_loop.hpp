@@ -32,6 +32,8 @@ class ClosedLoop {
 
  private:
   void SetTargets(const MpcPlan& plan);
+  /// Raises each robot's joint-torque peak with the plant's current step (RunSummary::joint_torque_peak).
+  void AccumulateJointTorques(std::vector<RunSummary::JointTorquePeak>& peaks) const;
   /// Sends the scenario's commands and gait changes that are due at `time` (Mpc::SetCommand,
   /// Mpc::ChangeGait and Plant::ChangeGait): the scripted equivalent of a joystick.
   void SendScheduledChanges(double time);

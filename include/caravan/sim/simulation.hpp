@@ -179,6 +179,17 @@ struct RunSummary {
     double torque = 0.0;
   };
   std::vector<HandWrenchPeak> hand_wrench_peak;  ///< [robot-1]
+  /// Largest leg joint torque of each robot over the run, per joint kind (hip abduction, hip flexion,
+  /// knee) over its four legs [N m], and its ratio to the joint's limit (0 with no limit). srbd: from
+  /// the applied foot forces through the closed-form leg (model/leg_kinematics.hpp) at the plant's
+  /// trunk and foot positions; mujoco: the actuators' applied torques. unreachable_steps counts the
+  /// loaded feet (srbd) whose position no leg configuration reaches, summed over plant steps.
+  struct JointTorquePeak {
+    Vec3 torque = Vec3::Zero();
+    Vec3 limit = Vec3::Constant(std::numeric_limits<double>::infinity());
+    long unreachable_steps = 0;
+  };
+  std::vector<JointTorquePeak> joint_torque_peak;  ///< [robot-1]
   Vec3 payload_final_position = Vec3::Zero();  ///< [m]
   std::string plant = "srbd";                  ///< Plant::Kind()
   /// The full-body plant's counters at the end (saturation, slip, grasp wrench); unset for srbd.
