@@ -607,9 +607,11 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
   t.Field("ditches", kBool, AT(ditches), "", "(11) no stance foot in a ditch");
   t.Field("regions", kBool, AT(regions), "", "stance feet inside the allowed regions");
   t.Field("actuator", kBool, AT(actuator), "",
-          "stance legs' joint torques within the robots' hip/thigh/calf_torque_limit, hand torques within "
-          "hand_torque_limit and the arm joints' loads from the hand wrench within their URDF efforts "
-          "(not in the paper)");
+          "stance legs' joint torques within the robots' hip/thigh/calf_torque_limit and hand torques within "
+          "hand_torque_limit (not in the paper)");
+  t.Field("arm_joints", kBool, AT(arm_joints), "",
+          "each arm joint's load from the hand wrench, at the preset's nominal arm pose, within its URDF "
+          "effort (penalty family actuator; not in the paper)");
 }
 
 void FillTolerances(Table<ConstraintTolerances>& t) {

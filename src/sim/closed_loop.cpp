@@ -154,13 +154,16 @@ void ClosedLoop::AccumulateJointTorques(std::vector<RunSummary::JointTorquePeak>
   }
   // srbd: the applied ground forces through the closed-form leg at the plant's trunk and feet.
   for (size_t i = 0; i < peaks.size(); ++i) {
+    // The state and feet after the step, with the forces applied over it: trajectory.csv's row.
     const RobotInput& a = plant_->applied()[i];
-    const Mat3 R_WB = plant_->state()[i + 1].q.toRotationMatrix();
+    const BodyState& body = plant_->state()[i + 1];
+    const Mat3 R_WB = body.q.toRotationMatrix();
     for (int f = 0; f < kNumFeet; ++f) {
       const Vec3& f_W = a.f_W[static_cast<size_t>(f)];
       if (f_W.squaredNorm() == 0.0) continue;  // swing foot
+      const Vec3 r_W = plant_->feet_W()[i][static_cast<size_t>(f)] - body.p;
       Vec3 tau = Vec3::Zero();
-      if (StanceLegTorques(plant_->team().robots[i], f, R_WB, a.r_W[static_cast<size_t>(f)], f_W, &tau) !=
+      if (StanceLegTorques(plant_->team().robots[i], f, R_WB, r_W, f_W, &tau) !=
           LegIkStatus::kOk) {
         ++peaks[i].unreachable_steps;
         continue;

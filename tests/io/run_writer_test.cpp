@@ -189,6 +189,52 @@ for i, peak in enumerate(s['hand_wrench'], start=1):
     for key, col in (('max_force_N', 'f'), ('max_torque_Nm', 'tau')):
         m = max(math.sqrt(sum(float(r['robot%d.hand.%s.%s' % (i, col, c)]) ** 2 for c in 'xyz')) for r in rows)
         assert m > 0 and abs(peak[key] - m) <= 1e-6 * m, (i, key, peak[key], m)
+# summary.json's largest leg joint torques per robot are those of trajectory.csv's rows, recomputed
+# here independently: the leg's inverse kinematics in closed form, the torques by virtual work
+# (tau_j = -f_B . dp/dq_j by central differences of the forward kinematics).
+c = json.load(open(d + '/config.json'))
+def fk(q, d_, l1, l2, side):
+    x = -l1 * math.sin(q[1]) - l2 * math.sin(q[1] + q[2]); z = -l1 * math.cos(q[1]) - l2 * math.cos(q[1] + q[2])
+    y = side * d_; co, si = math.cos(q[0]), math.sin(q[0])
+    return (x, co * y - si * z, si * y + co * z)
+def ik(p, d_, l1, l2, side):
+    z = -math.sqrt(p[1] ** 2 + p[2] ** 2 - d_ ** 2)
+    q1 = math.atan2(p[2], p[1]) - math.atan2(z, side * d_)
+    q3 = -math.acos((p[0] ** 2 + z ** 2 - l1 ** 2 - l2 ** 2) / (2 * l1 * l2))
+    return (q1, math.atan2(-p[0], -z) - math.atan2(l2 * math.sin(q3), l1 + l2 * math.cos(q3)), q3)
+def rot_t(q, v):  # R(q)' v
+    w, x, y, z = q
+    R = ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+         (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+         (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+    return [sum(R[k][j] * v[k] for k in range(3)) for j in range(3)]
+assert len(s['joint_torque']) == 2
+for i, peak in enumerate(s['joint_torque'], start=1):
+    rb = c['robots'][i - 1]
+    geo = (rb['hip_offset'], rb['thigh_length'], rb['calf_length'])
+    m = [0.0, 0.0, 0.0]
+    for r in rows:
+        q = [float(r['robot%d.q.%s' % (i, k)]) for k in 'wxyz']
+        p = [float(r['robot%d.p.%s' % (i, k)]) for k in 'xyz']
+        for n, foot in enumerate(('LF', 'RF', 'LH', 'RH')):
+            f = [float(r['robot%d.%s.f.%s' % (i, foot, k)]) for k in 'xyz']
+            if not any(f): continue
+            side = 1.0 if foot in ('LF', 'LH') else -1.0
+            pf = [float(r['robot%d.%s.p.%s' % (i, foot, k)]) for k in 'xyz']
+            pH = [a - b for a, b in zip(rot_t(q, [a - b for a, b in zip(pf, p)]), rb['hips'][n])]
+            qj = ik(pH, *geo, side)
+            assert max(abs(a - b) for a, b in zip(fk(qj, *geo, side), pH)) < 1e-9
+            fB = rot_t(q, f)
+            for j in range(3):
+                h = 1e-6; qp = list(qj); qm = list(qj); qp[j] += h; qm[j] -= h
+                dp = [(a - b) / (2 * h) for a, b in zip(fk(qp, *geo, side), fk(qm, *geo, side))]
+                m[j] = max(m[j], abs(sum(a * b for a, b in zip(fB, dp))))
+    assert peak['unreachable_foot_steps'] == 0, peak
+    for j, kind in enumerate(('hip', 'thigh', 'calf')):
+        assert abs(peak['max_Nm'][kind] - m[j]) <= 1e-6 * (1 + m[j]), (i, kind, peak['max_Nm'][kind], m[j])
+        limit = rb[kind + '_torque_limit']
+        assert peak['limit_Nm'][kind] == limit and abs(peak['max_ratio'][kind] - peak['max_Nm'][kind] / limit) <= 1e-12, (i, kind)
+    assert m[2] > 0  # the knees carry the weight
 )";
   const std::string cmd = "python3 " + script.string() + " " + dir.string();
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;

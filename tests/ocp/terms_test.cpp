@@ -57,6 +57,7 @@ void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0) {
   settings.penalty[PenaltyFamily::kDitch].eps = 10.0;
   settings.penalty[PenaltyFamily::kRegion].eps = 10.0;
   settings.constraints.actuator = true;
+  settings.constraints.arm_joints = true;
   settings.weights.w_squeeze = 1e-3;  // the internal-squeeze cost writes residuals too
   settings.ditch_margin = ditch_margin;
   pb.ocp.Setup(team, terrain, settings);

@@ -66,10 +66,12 @@ struct ConstraintSwitches {
   bool ditches = true;     ///< (11)
   bool regions = true;     ///< convex allowed regions
   /// Actuator limits (not in the paper): each stance leg's three joint torques (closed-form leg, model/
-  /// leg_kinematics.hpp) within the robot's leg_torque_limit, each axis of each hand torque within its
-  /// hand_torque_limit, and each arm joint's load from the hand wrench at the nominal arm pose within its
-  /// effort. Off by default: the paper's plans assume unlimited hands and legs.
+  /// leg_kinematics.hpp) within the robot's leg_torque_limit and each axis of each hand torque within its
+  /// hand_torque_limit. Off by default: the paper's plans assume unlimited hands and legs.
   bool actuator = false;
+  /// Arm joint limits (not in the paper): each arm joint's load from the hand wrench at the nominal arm
+  /// pose within its effort (RobotDescription::arm_joints; penalty family kActuator). Off by default.
+  bool arm_joints = false;
 };
 
 /// Capture-point foothold references (not in the paper; issue 10, push recovery): every reference

@@ -12,9 +12,9 @@ namespace {
 /// at the joints q = IK(R' (p_f - p) - r_hip) of the closed-form 3-joint leg, and each must stay within
 /// the robot's leg_torque_limit: +-tau_j - limit_j <= 0. A foot the leg cannot reach (or a singular
 /// leg) writes no rows here: the leg reach (8a) is what keeps it in range.
-/// Hand: each axis of each hand torque stays within hand_torque_limit: +-tau_h - limit <= 0 (a box
-/// from the arm's weakest joint, for robots without arm kinematics); and, with the arm's joints known
-/// (RobotDescription::arm_joints), each joint's load from the hand wrench at the nominal arm pose,
+/// Hand (mpc.constraints.actuator): each axis of each hand torque stays within hand_torque_limit: +-tau_h - limit <= 0 (a box
+/// from the arm's weakest joint, for robots without arm kinematics). Arm (mpc.constraints.arm_joints),
+/// with the arm's joints known (RobotDescription::arm_joints): each joint's load from the hand wrench at the nominal arm pose,
 /// tau_j = a_j . (tau_h + (r^_h - o_j) x f_h) in the body frame, stays within its effort:
 /// +-tau_j - effort_j <= 0, a polytope of hand wrenches the arm can hold (the arm's own weight and the
 /// arm's motion away from the nominal pose are not modelled).
@@ -22,7 +22,8 @@ class ActuatorLimits final : public NamedTerm {
  public:
   ActuatorLimits() : NamedTerm("actuator_limits", "-", true) {}
   void Evaluate(const StageView& v, ResidualSink& sink) const override {
-    if (v.terminal || !v.model.settings.constraints.actuator) return;
+    const ConstraintSwitches& on = v.model.settings.constraints;
+    if (v.terminal || !(on.actuator || on.arm_joints)) return;
     const bool jac = sink.wants_jacobians();
     Residual r;
     for (int i = 1; i <= v.model.team.num_robots(); ++i) {
@@ -36,7 +37,7 @@ class ActuatorLimits final : public NamedTerm {
       for (int j = 0; j < 3; ++j) {
         if (std::isfinite(robot.leg_torque_limit(j))) joint[static_cast<size_t>(rows++)] = j;
       }
-      for (int f = 0; rows > 0 && f < kNumFeet; ++f) {
+      for (int f = 0; on.actuator && rows > 0 && f < kNumFeet; ++f) {
         if (!v.InStance(i, f)) continue;
         const LegGeometry leg = LegOf(robot, f);
         const Vec3 d_B = R_WB.transpose() * (v.FootWorld(i, f) - xi.p);  // foot rel. CoM, body axes
@@ -80,7 +81,7 @@ class ActuatorLimits final : public NamedTerm {
           sink.Inequality(PenaltyFamily::kActuator, r);
         }
       }
-      if (std::isfinite(robot.hand_torque_limit)) {
+      if (on.actuator && std::isfinite(robot.hand_torque_limit)) {
         for (const double sign : {1.0, -1.0}) {
           r.Reset(3);
           for (int k = 0; k < 3; ++k) r.h(k) = sign * u.tau_h[k] - robot.hand_torque_limit;
@@ -91,7 +92,7 @@ class ActuatorLimits final : public NamedTerm {
       // Arm joints at the nominal pose: tau_j = c_j . f_B + a_j . tau_B with c_j = a_j x (r^_h - o_j),
       // body frame, in blocks of up to 3 joints.
       const int num_arm = static_cast<int>(robot.arm_joints.size());
-      if (num_arm > 0) {
+      if (on.arm_joints && num_arm > 0) {
         const Vec3 f_B = R_WB.transpose() * u.f_h;
         const Vec3 t_B = R_WB.transpose() * u.tau_h;
         for (int first = 0; first < num_arm; first += 3) {
