@@ -72,6 +72,29 @@ void ExpectPlansWithinTolerance(const RunSummary& s, const std::string& name) {
               s.plan_violation_max[static_cast<size_t>(ConstraintKind::kFriction)], s.plan_cost_outlier_steps);
 }
 
+// issue 10 item 3: every run reports each robot's largest leg joint torques (srbd: the applied foot
+// forces through the closed-form leg) against its URDF limits; every loaded foot was one the leg can
+// reach; the knees carried the weight. With mpc.constraints.actuator on, the torques stay within the
+// limits up to the actuator tolerance. Prints the peaks for the record (README).
+void ExpectJointTorquesReported(const Scenario& scenario, const RunSummary& s) {
+  const std::string& name = scenario.name;
+  ASSERT_EQ(s.joint_torque_peak.size(), scenario.config.team.robots.size()) << name;
+  const double tolerance = scenario.config.mpc.sqp.tolerance[ConstraintKind::kActuator];
+  for (size_t i = 0; i < s.joint_torque_peak.size(); ++i) {
+    const RunSummary::JointTorquePeak& p = s.joint_torque_peak[i];
+    EXPECT_EQ(p.unreachable_steps, 0) << name << " robot " << i + 1;
+    EXPECT_TRUE(p.torque.allFinite()) << name;
+    EXPECT_GT(p.torque(2), 0.0) << name << " robot " << i + 1 << ": no knee torque";
+    EXPECT_EQ(p.limit, scenario.config.team.robots[i].leg_torque_limit) << name;
+    if (scenario.config.mpc.ocp.constraints.actuator) {
+      for (int j = 0; j < 3; ++j) EXPECT_LE(p.torque(j), p.limit(j) + tolerance) << name << " joint kind " << j;
+    }
+    std::printf("%s robot %zu: largest leg joint torques hip %.1f, thigh %.1f, calf %.1f N m (limits %.1f, %.1f, "
+                "%.1f)\n",
+                name.c_str(), i + 1, p.torque(0), p.torque(1), p.torque(2), p.limit(0), p.limit(1), p.limit(2));
+  }
+}
+
 // What the plant cut from the plans stayed within the budgets (issue 10): over every window the
 // friction cone removed, and the swing feet dropped, less than the documented fractions of the
 // team's weight, for each budget check the scenario makes fatal (push, ramp and ditches leave the
@@ -110,6 +133,7 @@ TEST(Experiments, PushKeepsThePayloadWithin5cmAndNobodyFallsOrLetsGo) {
   EXPECT_EQ(CountOf(sum, FailureCheck::kGripLost), 0);
   ExpectPlansWithinTolerance(sum, "push");
   ExpectCutsWithinBudget(s, sum);
+  ExpectJointTorquesReported(s, sum);
   RecordProperty("max_payload_displacement_m", std::to_string(watch.max_payload_displacement_));
   std::printf("push: max payload displacement %.4f m, outcome %s\n", watch.max_payload_displacement_,
               Outcome(sum).c_str());
@@ -130,6 +154,7 @@ TEST(Experiments, DitchesNoStanceFootInADitchAndThePayloadCrossesTheField) {
   ExpectPlansWithinTolerance(sum, "ditches");
   EXPECT_GT(watch.final_payload_.x(), far_edge) << "the payload did not reach the far side (x = " << far_edge << ")";
   ExpectCutsWithinBudget(s, sum);
+  ExpectJointTorquesReported(s, sum);
   std::printf("ditches: payload at x = %.3f (far edge %.3f), closest stance foot %.4f m from a ditch, %s\n",
               watch.final_payload_.x(), far_edge, -watch.deepest_in_ditch_, Outcome(sum).c_str());
 }
@@ -149,6 +174,7 @@ TEST(Experiments, RampTheTeamCarriesThePayloadToTheTopPlateau) {
   const double ground = ramp->Height(watch.final_payload_.x(), watch.final_payload_.y());
   EXPECT_GE(ground - ramp->base(), 0.95 * ramp->H()) << "payload ended at x = " << watch.final_payload_.x();
   ExpectCutsWithinBudget(s, sum);
+  ExpectJointTorquesReported(s, sum);
   std::printf("ramp: payload at x = %.3f over ground %.3f m (H = %.2f), %s\n", watch.final_payload_.x(), ground,
               ramp->H(), Outcome(sum).c_str());
 }
@@ -168,6 +194,7 @@ void ExpectCarriesAtTheCommandedSpeed(const std::string& name) {
   EXPECT_LT(sum.velocity_error_mean, 0.1) << name;
   ExpectPlansWithinTolerance(sum, name);
   ExpectCutsWithinBudget(s, sum);
+  ExpectJointTorquesReported(s, sum);
   for (int c = 0; c < kNumFailureChecks; ++c) {
     EXPECT_EQ(sum.failure_counts[static_cast<size_t>(c)], 0) << ToString(static_cast<FailureCheck>(c));
   }
