@@ -377,6 +377,37 @@ TEST(Mpc, StepWithCapturePointFootholdsAllocatesNothingAfterWarmUp) {
   }
 }
 
+// The actuator limits (legs through the closed-form IK, hand box, arm joints) and the internal
+// squeeze keep Step allocation-free.
+TEST(Mpc, StepWithActuatorLimitsAndSqueezeAllocatesNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
+  Loop l = StandingTeam(2, Gait::Trot());
+  for (RobotDescription& r : l.team.robots) {
+    r.leg_torque_limit = Vec3(20.0, 55.0, 55.0);
+    r.hip_offset = 0.04;
+    r.hand_torque_limit = 30.0;
+    r.arm_joints = {{"j1", Vec3(0.0, 0.0, 1.0), Vec3(0.2, 0.0, 0.1), 30.0},
+                    {"j2", Vec3(0.0, 1.0, 0.0), Vec3(0.2, 0.0, 0.15), 60.0},
+                    {"j3", Vec3(0.0, 1.0, 0.0), Vec3(-0.1, 0.0, 0.4), 30.0},
+                    {"j4", Vec3(0.0, 1.0, 0.0), Vec3(0.15, 0.0, 0.35), 30.0}};
+  }
+  MpcSettings settings;
+  settings.ocp.constraints.actuator = true;
+  settings.ocp.constraints.arm_joints = true;
+  settings.ocp.weights.w_squeeze = 1e-3;
+  Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}}, settings);
+  TeamState x = l.x;
+  Feet feet = l.feet;
+  for (int step = 0; step < 3; ++step) Advance(l, mpc.Step(step / 30.0, x, feet), x, feet);
+  long allocations = 0;
+  {
+    testing::AllocationCounter counter;
+    mpc.Step(3 / 30.0, x, feet);
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0);
+}
+
 TEST(Mpc, NonFiniteMeasurementIsRejectedWithAStatus) {
   Loop l = StandingTeam(2, Gait::Stand());
   Mpc mpc(l.team, Terrain{}, l.gaits, {});
