@@ -561,7 +561,7 @@ void FillWeights(Table<CostWeights>& t) {
   t.Field("wN", kPositive, AT(wN), "", "terminal weight w_N");
   t.Field("squeeze", kNonNegative, AT(w_squeeze), "1/N²",
           "internal squeeze: the part of the hand forces with zero net wrench on the payload (not in the "
-          "paper); 0: off");
+          "paper; teams of 2 to 4 robots); 0: off");
 }
 
 void FillPenaltySettings(Table<PenaltySettings>& t) {
