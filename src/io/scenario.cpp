@@ -566,6 +566,9 @@ void FillWeights(Table<CostWeights>& t) {
   t.Field("W_tau", kPositiveVec3, AT(W_tau), "", "(13b) hand torques");
   t.Field("w0", kPositive, AT(w0), "", "payload priority w^0");
   t.Field("wN", kPositive, AT(wN), "", "terminal weight w_N");
+  t.Field("squeeze", kNonNegative, AT(w_squeeze), "1/N²",
+          "internal squeeze: the part of the hand forces with zero net wrench on the payload (not in the "
+          "paper; teams of 2 to 4 robots); 0: off");
 }
 
 void FillPenaltySettings(Table<PenaltySettings>& t) {
@@ -611,8 +614,11 @@ void FillConstraints(Table<ConstraintSwitches>& t) {
   t.Field("ditches", kBool, AT(ditches), "", "(11) no stance foot in a ditch");
   t.Field("regions", kBool, AT(regions), "", "stance feet inside the allowed regions");
   t.Field("actuator", kBool, AT(actuator), "",
-          "stance hip-abduction torques and hand torques within the robots' hip_torque_limit and "
+          "stance legs' joint torques within the robots' hip/thigh/calf_torque_limit and hand torques within "
           "hand_torque_limit (not in the paper)");
+  t.Field("arm_joints", kBool, AT(arm_joints), "",
+          "each arm joint's load from the hand wrench, at the preset's nominal arm pose, within its URDF "
+          "effort (penalty family actuator; not in the paper)");
 }
 
 void FillTolerances(Table<ConstraintTolerances>& t) {
@@ -678,6 +684,30 @@ void FillSolveTime(Table<SimulationConfig::SolveTimeModel>& t) {
   t.Field("per_iteration_ms", kNonNegative, AT(per_iteration_ms), "ms", "modelled solve time per SQP iteration");
 }
 
+void FillPayloadEstimation(Table<PayloadEstimatorSettings>& t) {
+  t.note =
+      "Online estimation of the payload's mass and CoM offset (not in the paper; README \"Payload estimation\"): "
+      "exponentially weighted least squares on m (a - g) = F (the hands' forces) and on the torque balance about "
+      "the CoM, from the hand wrenches (srbd: applied; mujoco: measured at the welds) and the payload frame's "
+      "measured motion; every MPC step hands the estimate to the controller (Mpc::SetPayload: mass, inertia "
+      "scaled with it, handles relative to the CoM). Off by default.";
+  t.Field("enabled", kBool, AT(enabled), "", "estimate the payload and feed the estimate to the controller");
+  t.Field("time_constant", kPositive, AT(time_constant), "s",
+          "forgetting: a sample's weight decays as exp(-age / time_constant); longer is steadier under pushes");
+  t.Field("filter_time_constant", kNonNegative, AT(filter_time_constant), "s",
+          "low-pass on velocities and wrenches before the accelerations are differenced (0: none)");
+  t.Field("mass_min", kPositive, AT(mass_min), "", "lower bound of the mass estimate, fraction of payload.mass (<= 1)");
+  t.Field("mass_max", kPositive, AT(mass_max), "", "upper bound of the mass estimate, fraction of payload.mass (>= 1)");
+  t.Field("max_com_offset", kNonNegative, AT(max_com_offset), "m", "bound on the estimated CoM offset's length");
+  t.Field("prior_weight", kPositive, AT(prior_weight), "",
+          "weight of the prior (payload.mass, zero offset) relative to the data's; keeps unobserved axes at the prior");
+  t.Field("still_angular_acceleration", kPositive, AT(still_angular_acceleration), "rad/s²",
+          "the CoM offset's torque samples count half at this angular acceleration (it is learned while still)");
+  t.after = [](const At& a, PayloadEstimatorSettings& s) {
+    if (auto e = s.Validate(); !e.empty()) a.Fail(e);
+  };
+}
+
 void FillMpc(Table<SimulationConfig>& t) {
   t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
   t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
@@ -700,6 +730,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");
   t.Map("capture_point", Of<FillCapturePoint>(), AT(mpc.ocp.capture_point), "capture-point foothold references");
   t.Map("sqp", Of<FillSqp>(), AT(mpc.sqp), "the SQP solver");
+  t.Map("payload_estimation", Of<FillPayloadEstimation>(), AT(payload_estimation),
+        "online payload mass and CoM estimation");
   t.after = [](const At& a, SimulationConfig& c) {
     if (auto e = c.mpc.Validate(); !e.empty()) a.Fail(e);
     if (c.mpc_rate > c.plant.rate) a["rate"].Fail("must not exceed plant_rate");
@@ -919,15 +951,22 @@ void FillRobot(Table<RobotEntry>& t) {
                                      return kPositive.read(a);
                                    },
                                    [](const double& v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }};
-  t.Field("hip_torque_limit", kLimitOrNone, AT(robot.hip_torque_limit), "N m",
+  t.Field("hip_torque_limit", kLimitOrNone, AT(robot.leg_torque_limit(0)), "N m",
           "hip-abduction joint torque limit (mpc.constraints.actuator); null: none")
+      .Default("the preset URDF's effort, else none");
+  t.Field("thigh_torque_limit", kLimitOrNone, AT(robot.leg_torque_limit(1)), "N m",
+          "hip-flexion (thigh) joint torque limit (mpc.constraints.actuator); null: none")
+      .Default("the preset URDF's effort, else none");
+  t.Field("calf_torque_limit", kLimitOrNone, AT(robot.leg_torque_limit(2)), "N m",
+          "knee (calf) joint torque limit (mpc.constraints.actuator); null: none")
       .Default("the preset URDF's effort, else none");
   t.Field("hand_torque_limit", kLimitOrNone, AT(robot.hand_torque_limit), "N m",
           "limit on each axis of the hand torque (mpc.constraints.actuator); null: none")
       .Default("the arm URDF's smallest joint effort, else none");
-  t.Field("hip_offset", kNonNegative, AT(robot.hip_offset), "m", "lateral hip-to-thigh (drawing only)");
-  t.Field("thigh_length", kPositive, AT(robot.thigh_length), "m", "drawing only");
-  t.Field("calf_length", kPositive, AT(robot.calf_length), "m", "drawing only");
+  t.Field("hip_offset", kNonNegative, AT(robot.hip_offset), "m",
+          "lateral hip-to-thigh (drawing, joint torques)");
+  t.Field("thigh_length", kPositive, AT(robot.thigh_length), "m", "drawing, joint torques");
+  t.Field("calf_length", kPositive, AT(robot.calf_length), "m", "drawing, joint torques");
   t.Field("body_size", kPositiveVec3, AT(robot.body_size), "m", "trunk box (drawing only)");
   t.Custom(
        "gait", "name | map | list of maps", "", "see below",
@@ -1218,6 +1257,13 @@ void FillMismatch(Table<SimulationConfig>& t) {
        [](const At& a, SimulationConfig& c) { c.mismatch.payload_inertia = kInertia.read(a); },
        [](const SimulationConfig& c) { return ToJson(PlantTeam(c).payload.inertia); })
       .Default("`payload.inertia`");
+  t.Custom(
+       "payload_com", kVec3.type, "m",
+       "the plant's payload CoM in the payload frame, from its origin (the point the controller measures and "
+       "takes for the CoM, the handles' reference); plant srbd only",
+       [](const At& a, SimulationConfig& c) { c.mismatch.payload_com = kVec3.read(a); },
+       [](const SimulationConfig& c) { return ToJson<3>(PlantPayloadCom(c)); })
+      .Default("`[0, 0, 0]`");
 }
 
 std::string ParseName(const At& a) {

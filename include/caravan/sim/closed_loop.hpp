@@ -32,6 +32,8 @@ class ClosedLoop {
 
  private:
   void SetTargets(const MpcPlan& plan);
+  /// Raises each robot's joint-torque peak with the plant's current step (RunSummary::joint_torque_peak).
+  void AccumulateJointTorques(std::vector<RunSummary::JointTorquePeak>& peaks) const;
   /// Sends the scenario's commands and gait changes that are due at `time` (Mpc::SetCommand,
   /// Mpc::ChangeGait and Plant::ChangeGait): the scripted equivalent of a joystick.
   void SendScheduledChanges(double time);
@@ -51,7 +53,12 @@ class ClosedLoop {
   MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
   std::vector<double> solve_ms_;
   std::vector<double> plan_costs_;  ///< cost of each MPC step's plan, for the median
+  /// The plant's state as the controller measures it: the payload at its frame's origin O.
+  const TeamState& Measured();
   std::vector<double> grasp_errors_;  ///< [robot-1], full-body plant
+  TeamState measured_;                ///< Measured()'s buffer
+  Vec3 plant_com_B_ = Vec3::Zero();   ///< the plant's payload CoM in B0 (mismatch.payload_com)
+  std::unique_ptr<PayloadEstimator> estimator_;  ///< null when estimation is off
   std::vector<GaitEvent> gait_events_;  ///< sorted by send time
   size_t next_gait_event_ = 0;
   size_t next_command_ = 0;             ///< index into config_.commands of the next one to send
