@@ -42,8 +42,10 @@ std::array<double, kNumConstraintKinds> ConstraintTolerances::Defaults() {
   set(ConstraintKind::kStance, 1e-3);      // [m]
   set(ConstraintKind::kLegReach, 0.01);    // [m] the plant's failure margin
   set(ConstraintKind::kArmReach, 0.01);    // [m]
-  set(ConstraintKind::kUnilateral, 5.0);   // [N]
-  set(ConstraintKind::kFriction, 5.0);     // [N]
+  // [N]; 1 N, not 5: a 2-5 N excess within tolerance cost K h^2 / 2 ~ 1e4, above 1000x a walking
+  // plan's median cost (measured: 70 such plans on the ramp at 5 N, 1 at 1 N).
+  set(ConstraintKind::kUnilateral, 1.0);
+  set(ConstraintKind::kFriction, 1.0);     // [N]
   set(ConstraintKind::kDitch, 0.01);       // [m]
   set(ConstraintKind::kRegion, 0.01);      // [m]
   set(ConstraintKind::kActuator, 1.0);     // [N m]
