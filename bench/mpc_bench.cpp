@@ -69,10 +69,15 @@ void MpcStep(benchmark::State& state) {
   WarmLoop w = MakeWarmLoop(robots, horizon);
   const TeamDescription& team = w.mpc->team();
   TeamState xn(w.x.size());
-  double deriv = 0.0, qp = 0.0, ls = 0.0;
+  double deriv = 0.0, qp = 0.0, ls = 0.0, extra = 0.0, over = 0.0, refinements = 0.0;
   for (auto _ : state) {
     const MpcPlan& plan = w.mpc->Step(w.t, w.x, w.feet);
     state.PauseTiming();
+    // How much of the step the globalization took (extra iterations, refinements) and how often it
+    // ended over a tolerance: the step time depends on them.
+    extra += w.mpc->stats().extra_iterations;
+    refinements += w.mpc->stats().refinements;
+    over += w.mpc->stats().over_tolerance != ConstraintKind::kCount ? 1.0 : 0.0;
     // The closed loop goes on: a perfect plant follows the plan for one interval.
     deriv += w.mpc->stats().time_derivatives_ms;
     qp += w.mpc->stats().time_qp_ms;
@@ -87,6 +92,9 @@ void MpcStep(benchmark::State& state) {
   state.counters["derivatives_ms"] = deriv / n;
   state.counters["qp_ms"] = qp / n;
   state.counters["line_search_ms"] = ls / n;
+  state.counters["extra_iterations"] = extra / n;
+  state.counters["refinements"] = refinements / n;
+  state.counters["over_tolerance"] = over / n;  // fraction of the steps
 }
 
 template <class Solver>
