@@ -401,18 +401,24 @@ void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const
   }
 }
 
+namespace {
+/// Stage k's cost blocks (Q, q; R, S, r before N), which the sinks accumulate into.
+void ZeroCostBlocks(OcpQp& qp, int k, int N) {
+  qp.Q[Z(k)].setZero();
+  qp.q[Z(k)].setZero();
+  if (k == N) return;
+  qp.R[Z(k)].setZero();
+  qp.S[Z(k)].setZero();
+  qp.r[Z(k)].setZero();
+}
+}  // namespace
+
 double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
   const int N = horizon();
   qp.x0.setZero();
   double cost = 0.0;
   for (int k = 0; k <= N; ++k) {
-    qp.Q[Z(k)].setZero();
-    qp.q[Z(k)].setZero();
-    if (k < N) {
-      qp.R[Z(k)].setZero();
-      qp.S[Z(k)].setZero();
-      qp.r[Z(k)].setZero();
-    }
+    ZeroCostBlocks(qp, k, N);
     cost += StageCost(model_, schedule_, it, k, ws_, &qp);
     if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws_, qp);
   }
@@ -425,13 +431,7 @@ int OcpProblem::RefineCostModel(const OcpIterate& it, const OcpQpSolution& step,
   int predicted = 0;
   double model = 0.0;
   for (int k = 0; k <= N; ++k) {
-    qp.Q[Z(k)].setZero();
-    qp.q[Z(k)].setZero();
-    if (k < N) {
-      qp.R[Z(k)].setZero();
-      qp.S[Z(k)].setZero();
-      qp.r[Z(k)].setZero();
-    }
+    ZeroCostBlocks(qp, k, N);
     GaussNewtonSink sink(model_.settings.penalty, qp, k, k == N);
     sink.Predict(&step.x[Z(k)], k < N ? &step.u[Z(k)] : nullptr, trigger);
     EvaluateTerms(model_, schedule_, it, k, ws_, sink);
