@@ -27,6 +27,10 @@ mpc:
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}
+  # The controller learns the push (the force its model leaves unexplained, per body) and the
+  # payload's mass, and plans against both: README "Push recovery: a disturbance observer".
+  disturbance_observer: {enabled: true}
+  payload_estimation: {enabled: true}
 payload:
   mass: 16.0
   inertia: [1.6, 24.0, 1.6]

@@ -147,6 +147,11 @@ std::vector<std::string> TrajectoryColumns(const SimulationConfig& config) {
     AddVec(cols, "payload.estimate.com");
     cols.emplace_back("payload.estimate.mass_std");
   }
+  // The external-force estimates (mpc.disturbance_observer.enabled), appended after those.
+  if (config.disturbance_observer.enabled) {
+    AddVec(cols, "payload.external_force");
+    for (int i = 1; i <= config.team.num_robots(); ++i) AddVec(cols, "robot" + std::to_string(i) + ".external_force");
+  }
   return cols;
 }
 
@@ -481,6 +486,13 @@ void RunWriter::OnPlantStep(const PlantStepView& view) {
     Put(e ? e->mass : nan);
     put3(e ? e->com_B : Vec3::Constant(nan));
     Put(e ? e->mass_std : nan);
+  }
+  if (scenario_.config.disturbance_observer.enabled) {
+    const std::vector<Vec3>* d = view.external_force_estimate;
+    const size_t bodies = Z(scenario_.config.team.num_robots() + 1);
+    for (size_t b = 0; b < bodies; ++b) {
+      put3(d && b < d->size() ? (*d)[b] : Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
+    }
   }
   EndRow(trajectory_, trajectory_path_, trajectory_written_, trajectory_failed_);
   if (++rows_ % flush_every_ == 0) Flush();

@@ -708,6 +708,21 @@ void FillPayloadEstimation(Table<PayloadEstimatorSettings>& t) {
   };
 }
 
+void FillDisturbanceObserver(Table<DisturbanceObserverSettings>& t) {
+  t.note =
+      "Estimation of the external force on each body's CoM (push recovery, not in the paper; README \"Disturbance "
+      "observer\"): the force the model's (2a), (3a) leave unexplained by the commanded inputs and the measured "
+      "contacts, from each body's measured velocity, low-passed; every MPC step hands the estimate to the controller "
+      "(Mpc::SetExternalForces), which holds it constant over the horizon. Off by default.";
+  t.Field("enabled", kBool, AT(enabled), "", "estimate the external forces and feed them to the controller");
+  t.Field("time_constant", kPositive, AT(time_constant), "s", "low-pass on the unexplained force");
+  t.Field("max_force", kNonNegative, AT(max_force), "", "bound on each estimate, fraction of the body's weight");
+  t.Field("payload", kBool, AT(payload), "", "estimate the payload's too (it then also absorbs a payload mass error)");
+  t.after = [](const At& a, DisturbanceObserverSettings& s) {
+    if (auto e = s.Validate(); !e.empty()) a.Fail(e);
+  };
+}
+
 void FillMpc(Table<SimulationConfig>& t) {
   t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
   t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
@@ -732,6 +747,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Map("sqp", Of<FillSqp>(), AT(mpc.sqp), "the SQP solver");
   t.Map("payload_estimation", Of<FillPayloadEstimation>(), AT(payload_estimation),
         "online payload mass and CoM estimation");
+  t.Map("disturbance_observer", Of<FillDisturbanceObserver>(), AT(disturbance_observer),
+        "online estimation of external forces (pushes)");
   t.after = [](const At& a, SimulationConfig& c) {
     if (auto e = c.mpc.Validate(); !e.empty()) a.Fail(e);
     if (c.mpc_rate > c.plant.rate) a["rate"].Fail("must not exceed plant_rate");
@@ -1566,6 +1583,10 @@ mpc:
   # Weaker foothold regularization lets the feet step out under the push.
   weights: {W_r: [3.0, 3.0, 3.0]}
   sqp: {max_iterations: 3}
+  # The controller learns the push (the force its model leaves unexplained, per body) and the
+  # payload's mass, and plans against both: README "Push recovery: a disturbance observer".
+  disturbance_observer: {enabled: true}
+  payload_estimation: {enabled: true}
 payload:
   mass: 16.0
   inertia: [1.6, 24.0, 1.6]

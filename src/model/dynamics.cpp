@@ -109,12 +109,16 @@ void ContinuousDynamics(const TeamDescription& team, const TeamState& x, const T
 void DiscreteStep(const TeamDescription& team, double dt, const TeamState& x, const TeamInput& u,
                   const TeamContacts& contacts, TeamState& x_next) {
   const Vec3 zero = Vec3::Zero();
+  // The estimated external forces (constant: no state or input derivative), when the team has them.
+  const bool external = !team.external_force_W.empty();
   for (int i = 1; i <= team.num_robots(); ++i) {
     const auto k = static_cast<size_t>(i);
-    LieEulerStep(x[k], RobotAcceleration(team, i, x[0], x[k], u[k - 1], contacts[k - 1], zero, zero), dt,
+    const Vec3& f_ext = external ? team.external_force_W[k] : zero;
+    LieEulerStep(x[k], RobotAcceleration(team, i, x[0], x[k], u[k - 1], contacts[k - 1], f_ext, zero), dt,
                  x_next[k]);
   }
-  LieEulerStep(x[0], PayloadAcceleration(team, x, u, zero, zero), dt, x_next[0]);
+  LieEulerStep(x[0], PayloadAcceleration(team, x, u, external ? team.external_force_W[0] : zero, zero), dt,
+               x_next[0]);
 }
 
 void DiscreteStepWithJacobians(const TeamDescription& team, double dt, const TeamState& x, const TeamInput& u,

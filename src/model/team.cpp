@@ -35,6 +35,15 @@ std::string ValidateTeam(const TeamDescription& team) {
     }
   }
   if (!IsFinite(team.gravity)) return "team.gravity is not finite";
+  if (!team.external_force_W.empty()) {
+    if (static_cast<int>(team.external_force_W.size()) != team.num_robots() + 1) {
+      return "team.external_force_W has " + std::to_string(team.external_force_W.size()) + " entries for " +
+             std::to_string(team.num_robots() + 1) + " bodies (payload and robots)";
+    }
+    for (const Vec3& f : team.external_force_W) {
+      if (!IsFinite(f)) return "team.external_force_W has a non-finite entry";
+    }
+  }
   const auto& pl = team.payload;
   if (!(pl.mass > 0.0) || !std::isfinite(pl.mass)) return "payload.mass must be positive and finite";
   if (auto e = CheckInertia(pl.inertia, "payload"); !e.empty()) return e;

@@ -50,6 +50,8 @@ class MpcProblem {
     Vec3 com_B;
   };
   std::optional<PayloadChange> pending_payload;  ///< SetPayload, applied at the next Step
+  std::vector<Vec3> pending_forces;  ///< SetExternalForces' forces (R+1, allocated once)
+  bool forces_pending = false;
 };
 
 std::string MpcSettings::Validate() const {
@@ -83,6 +85,9 @@ Mpc::Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits,
   p.settings = settings;
   p.nominal_payload = team.payload;
   p.payload = team.payload;
+  // Sized once, so that SetExternalForces never allocates; zeros add nothing to the model.
+  if (team.external_force_W.empty()) team.external_force_W.assign(Z(team.num_robots() + 1), Vec3::Zero());
+  p.pending_forces = team.external_force_W;
   p.ocp.Setup(team, terrain, settings.ocp);
   p.sqp.Setup(p.ocp, settings.sqp);
   p.ocp.AllocateIterate(p.it);
@@ -135,6 +140,25 @@ void Mpc::SetPayload(double mass, const Vec3& com_B) {
   }
   p.pending_payload = MpcProblem::PayloadChange{mass, com_B};
 }
+
+void Mpc::SetExternalForces(const std::vector<Vec3>& force_W) {
+  MpcProblem& p = *problem_;
+  if (force_W.size() != p.pending_forces.size()) {
+    throw std::invalid_argument("SetExternalForces: " + std::to_string(p.pending_forces.size()) +
+                                " forces are needed (the payload, then each robot), got " +
+                                std::to_string(force_W.size()));
+  }
+  for (size_t b = 0; b < force_W.size(); ++b) {
+    if (!force_W[b].allFinite()) {
+      throw std::invalid_argument("SetExternalForces: the force on body " + std::to_string(b) +
+                                  " (0: the payload) is not finite");
+    }
+  }
+  std::copy(force_W.begin(), force_W.end(), p.pending_forces.begin());
+  p.forces_pending = true;
+}
+
+const std::vector<Vec3>& Mpc::external_forces() const { return problem_->ocp.team().external_force_W; }
 
 double Mpc::payload_mass() const { return problem_->ocp.team().payload.mass; }
 const Vec3& Mpc::payload_com() const { return problem_->com_B; }
@@ -263,6 +287,10 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
       for (TeamState& xk : p.it.x) xk[0] = BodyPointState(xk[0], d);
     }
     p.com_B = change.com_B;
+  }
+  if (p.forces_pending) {
+    ocp.SetExternalForces(p.pending_forces);
+    p.forces_pending = false;
   }
   // The measured payload frame origin O to the model's CoM.
   if (p.com_B != Vec3::Zero()) p.measured[0] = BodyPointState(p.measured[0], p.com_B);

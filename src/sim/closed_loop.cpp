@@ -114,6 +114,11 @@ ClosedLoop::ClosedLoop(SimulationConfig config)
     estimator_ = std::make_unique<PayloadEstimator>(config_.team.payload, config_.team.gravity, 1.0 / config_.plant.rate,
                                                     config_.payload_estimation);
   }
+  if (config_.disturbance_observer.enabled) {
+    disturbance_ = std::make_unique<DisturbanceObserver>(config_.team, 1.0 / config_.plant.rate,
+                                                         config_.disturbance_observer);
+  }
+  step_contacts_.assign(Z(config_.team.num_robots()), ContactFlags{});
   solve_ms_.reserve(Z(static_cast<int>(std::ceil(config_.duration * config_.mpc_rate)) + 8));
   plan_costs_.reserve(solve_ms_.capacity());
 }
@@ -201,6 +206,11 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     estimator_->Reset(Measured()[0]);
     mpc_->SetPayload(config_.team.payload.mass, Vec3::Zero());
   }
+  if (disturbance_) {
+    disturbance_->SetPayloadMass(config_.team.payload.mass);
+    disturbance_->Reset(Measured());
+    mpc_->SetExternalForces(disturbance_->estimate());
+  }
   const double sag_from = std::max(0.0, config_.duration - RunSummary::kSagWindow);
   double sag_sum = 0.0;
   long sag_samples = 0;
@@ -248,6 +258,9 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     if (!fatal && k < last_step && t >= next_mpc_time - 1e-9) {
       SendScheduledChanges(t);
       if (estimator_) mpc_->SetPayload(estimator_->estimate().mass, estimator_->estimate().com_B);
+      // The observer's payload residual is the model's: with the estimated mass once there is one.
+      if (estimator_ && disturbance_) disturbance_->SetPayloadMass(estimator_->estimate().mass);
+      if (disturbance_) mpc_->SetExternalForces(disturbance_->estimate());
       const TeamState& measured = Measured();
       const auto t_solve = Clock::now();
       const MpcPlan& plan = mpc_->Step(t, measured, plant_->feet_W());
@@ -288,7 +301,8 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     }
 
     // Zero-order hold of the plan in force; before any plan (delay mode) the standing input.
-    plant_->ApplyInputs(active ? active->InputAt(t) : u0);
+    const TeamInput& commanded = active ? active->InputAt(t) : u0;
+    plant_->ApplyInputs(commanded);
     if (active) ReferenceAt(*active, t, ref, ref_yaw);
 
     const BodyState& payload = plant_->state()[0];
@@ -327,7 +341,8 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     }
     AccumulateJointTorques(sum.joint_torque_peak);
     if (observer) {
-      observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw, estimator_ ? &estimator_->estimate() : nullptr});
+      observer->OnPlantStep(PlantStepView{*plant_, ref, ref_yaw, estimator_ ? &estimator_->estimate() : nullptr,
+                                          disturbance_ ? &disturbance_->estimate() : nullptr});
     }
 
     if (fatal) {
@@ -340,7 +355,11 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       sum.outcome = RunOutcome::kInterrupted;
       break;
     }
+    if (disturbance_) {
+      for (size_t i = 0; i < step_contacts_.size(); ++i) step_contacts_[i] = plant_->contacts()[i];
+    }
     plant_->Advance();
+    if (disturbance_) disturbance_->Update(Measured(), commanded, step_contacts_);
     // The hands' wrenches of the step just taken (srbd: applied; mujoco: measured at the welds) and
     // the motion they caused.
     if (estimator_) estimator_->Update(Measured()[0], plant_->applied());

@@ -447,6 +447,12 @@ TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToT
     EXPECT_FALSE(old.config.failures.fatal[static_cast<size_t>(c)]) << ToString(c);
     push.config.failures.fatal[static_cast<size_t>(c)] = false;
   }
+  // push.yaml has since turned on the disturbance observer and the payload estimation (both added
+  // later, off by default): the old file has them off.
+  EXPECT_FALSE(old.config.disturbance_observer.enabled);
+  EXPECT_FALSE(old.config.payload_estimation.enabled);
+  push.config.disturbance_observer.enabled = false;
+  push.config.payload_estimation.enabled = false;
   EXPECT_EQ(ScenarioToJson(old), ScenarioToJson(push));
   EXPECT_EQ(old.warnings.size(), 1u);
 }

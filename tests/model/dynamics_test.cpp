@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "testing/finite_difference.hpp"
@@ -300,6 +301,58 @@ TEST(DynamicsInvariants, DiscreteStepMatchesContinuousAccelerations) {
     EXPECT_LT(((xn[b].v - pb.x[b].v) / kDt - acc[b].a).norm(), 1e-10);     // (4c)
     EXPECT_LT(((xn[b].w - pb.x[b].w) / kDt - acc[b].wdot).norm(), 1e-10);  // (4d)
   }
+}
+
+TEST(DynamicsInvariants, ExternalForcesAddFOverMToEachBodysStepAndLeaveTheJacobians) {
+  // TeamDescription::external_force_W (the disturbance estimate): a constant force through each CoM
+  // adds h f / m to the velocity and h^2 f / m to the position of that body only; orientations and
+  // every Jacobian (the force is a constant) are unchanged.
+  std::mt19937 rng(13);
+  const Problem pb = RandomProblem(3, rng);
+  TeamDescription pushed = pb.team;
+  pushed.external_force_W.resize(pb.x.size());
+  for (Vec3& f : pushed.external_force_W) f = testing::RandomVec3(rng, 300.0);
+  ASSERT_EQ(ValidateTeam(pushed), "");
+  TeamState a(pb.x.size()), b(pb.x.size());
+  StepJacobians ja, jb;
+  ja.Resize(3);
+  jb.Resize(3);
+  DiscreteStepWithJacobians(pb.team, kDt, pb.x, pb.u, pb.s, a, ja);
+  DiscreteStepWithJacobians(pushed, kDt, pb.x, pb.u, pb.s, b, jb);
+  for (size_t k = 0; k < pb.x.size(); ++k) {
+    const double m = k == 0 ? pb.team.payload.mass : pb.team.robots[k - 1].mass;
+    const Vec3 dv = kDt * pushed.external_force_W[k] / m;
+    EXPECT_LT((b[k].v - a[k].v - dv).norm(), 1e-12 * (1.0 + a[k].v.norm())) << "body " << k;
+    EXPECT_LT((b[k].p - a[k].p - kDt * dv).norm(), 1e-12 * (1.0 + a[k].p.norm())) << "body " << k;
+    EXPECT_EQ(b[k].w, a[k].w);
+    EXPECT_EQ(b[k].q.coeffs(), a[k].q.coeffs());
+  }
+  EXPECT_EQ(jb.dx0_dx0, ja.dx0_dx0);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(jb.dxi_dxi[i], ja.dxi_dxi[i]);
+    EXPECT_EQ(jb.dxi_dx0[i], ja.dxi_dx0[i]);
+    EXPECT_EQ(jb.dxi_dui[i], ja.dxi_dui[i]);
+    EXPECT_EQ(jb.dx0_dui[i], ja.dx0_dui[i]);
+  }
+  // Zeros are the paper's model, bit for bit.
+  TeamDescription zeros = pb.team;
+  zeros.external_force_W.assign(pb.x.size(), Vec3::Zero());
+  DiscreteStep(zeros, kDt, pb.x, pb.u, pb.s, b);
+  for (size_t k = 0; k < pb.x.size(); ++k) {
+    EXPECT_EQ(b[k].p, a[k].p);
+    EXPECT_EQ(b[k].v, a[k].v);
+  }
+}
+
+TEST(TeamDescription, ExternalForcesNeedOneFinitePerBody) {
+  std::mt19937 rng(1);
+  TeamDescription team = testing::MakeTeam(2, rng);
+  team.external_force_W.assign(2, Vec3::Zero());  // 3 bodies
+  EXPECT_NE(ValidateTeam(team).find("external_force_W has 2 entries for 3 bodies"), std::string::npos);
+  team.external_force_W.assign(3, Vec3::Zero());
+  EXPECT_EQ(ValidateTeam(team), "");
+  team.external_force_W[2].y() = std::nan("");
+  EXPECT_NE(ValidateTeam(team).find("non-finite"), std::string::npos);
 }
 
 TEST(TeamDescription, ValidationNamesTheOffendingValue) {

@@ -73,6 +73,11 @@ struct TeamDescription {
   PayloadDescription payload;
   std::vector<RobotDescription> robots;  ///< robots 1..R are robots[0..R-1]
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);  ///< g [m/s^2], world frame
+  /// Known external forces on each body's CoM (world frame [N]; [0] the payload, [i] robot i), held
+  /// constant over the horizon: the controller's estimate of a disturbance (DisturbanceObserver,
+  /// Mpc::SetExternalForces; not in the paper). Empty (the default) or R+1 entries. Only the model's
+  /// DiscreteStep adds them; ContinuousDynamics' callers pass their own extra wrenches.
+  std::vector<Vec3> external_force_W;
 
   int num_robots() const { return static_cast<int>(robots.size()); }
 };

@@ -159,6 +159,15 @@ class Mpc {
   /// is not finite or farther than kMaxPayloadComOffset x the payload's largest extent from O.
   void SetPayload(double mass, const Vec3& com_B);
   static constexpr double kMaxPayloadComOffset = 0.5;
+  /// Known external forces on each body's CoM from the next Step() on (world frame [N]; R+1 entries,
+  /// [0] the payload, [i] robot i), held constant over the horizon: e.g. a DisturbanceObserver's
+  /// estimate of a push (not in the paper). The model adds f_i / m_i to each body's acceleration in
+  /// (2a) and (3a); the derivatives are unchanged (the forces are constants). Keeps the warm start;
+  /// all zeros restores the paper's model exactly. Allocation-free. Throws std::invalid_argument
+  /// naming the problem when the size is not R+1 or an entry is not finite.
+  void SetExternalForces(const std::vector<Vec3>& force_W);
+  /// The external forces the model uses (after the last Step; all zeros unless set).
+  const std::vector<Vec3>& external_forces() const;
   /// The payload mass [kg] and CoM offset c [m] the model uses (after the last Step).
   double payload_mass() const;
   const Vec3& payload_com() const;

@@ -137,6 +137,9 @@ class OcpProblem {
   void SetTerrain(Terrain terrain) { model_.terrain = std::move(terrain); }
   /// Replaces the payload's mass, inertia and handles (the same number of handles: no allocation).
   void SetPayload(const PayloadDescription& payload) { model_.team.payload = payload; }
+  /// Replaces the model's external forces (TeamDescription::external_force_W; same size as the team's:
+  /// copied, no allocation once the team has R+1 entries).
+  void SetExternalForces(const std::vector<Vec3>& force_W) { model_.team.external_force_W = force_W; }
 
   /// s_{k,f}^i for k = 0..N, and the flag before stage 0 (s_{-1}).
   std::vector<TeamContacts>& contacts() { return schedule_.contacts; }

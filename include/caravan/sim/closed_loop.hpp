@@ -59,6 +59,8 @@ class ClosedLoop {
   TeamState measured_;                ///< Measured()'s buffer
   Vec3 plant_com_B_ = Vec3::Zero();   ///< the plant's payload CoM in B0 (mismatch.payload_com)
   std::unique_ptr<PayloadEstimator> estimator_;  ///< null when estimation is off
+  std::unique_ptr<DisturbanceObserver> disturbance_;  ///< null when the observer is off
+  TeamContacts step_contacts_;  ///< the plant's contacts over the step being taken (observer scratch)
   std::vector<GaitEvent> gait_events_;  ///< sorted by send time
   size_t next_gait_event_ = 0;
   size_t next_command_ = 0;             ///< index into config_.commands of the next one to send

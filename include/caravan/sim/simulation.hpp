@@ -10,6 +10,7 @@
 #include "caravan/gait/gait.hpp"
 #include "caravan/model/team.hpp"
 #include "caravan/mpc/mpc.hpp"
+#include "caravan/mpc/disturbance_observer.hpp"
 #include "caravan/mpc/payload_estimator.hpp"
 #include "caravan/ocp/settings.hpp"
 #include "caravan/sim/failures.hpp"
@@ -44,6 +45,10 @@ struct SimulationConfig {
   /// measured at the welds (mujoco) and on the payload frame's measured motion, and every MPC step
   /// hands its estimate to Mpc::SetPayload.
   PayloadEstimatorSettings payload_estimation;
+  /// External-force estimation (scenario key mpc.disturbance_observer): when enabled, a
+  /// DisturbanceObserver runs at the plant rate on the measured state, the commanded inputs and the
+  /// plant's contact flags, and every MPC step hands its estimate to Mpc::SetExternalForces.
+  DisturbanceObserverSettings disturbance_observer;
   double mpc_rate = 30.0;           ///< MPC updates per second [Hz]
   /// Apply each plan only once its solve time has elapsed in simulated time.
   bool delay_by_solve_time = false;
@@ -113,6 +118,8 @@ struct PlantStepView {
   double payload_reference_yaw;  ///< [rad]
   /// The payload estimate after this row's step was sampled; null when estimation is off.
   const PayloadEstimate* payload_estimate = nullptr;
+  /// The external-force estimates (R+1, world [N]) after this row's step; null when the observer is off.
+  const std::vector<Vec3>* external_force_estimate = nullptr;
 };
 
 /// What an observer sees after every MPC step.
