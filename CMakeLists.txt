@@ -95,6 +95,8 @@ endif()
 if(CARAVAN_FUZZ)
   add_subdirectory(fuzz)
 endif()
+# The Python bindings (option CARAVAN_PYTHON; skipped with a message without pybind11 and numpy).
+add_subdirectory(python)
 
 include(CMakePackageConfigHelpers)
 set(CARAVAN_ALL_TARGETS caravan)
