@@ -47,7 +47,7 @@ for d in scenario.config.disturbances:
         ax.axvspan(d.start_time, d.start_time + d.duration, color="0.85", zorder=0)
 for ax in axes:
     ax.grid(True, alpha=0.3)
-axes[2].legend(loc="lower left", ncol=robots + 1, fontsize="small")
+axes[2].legend(loc="upper right", ncol=robots + 1, fontsize="small")
 fig.suptitle("Fig. 5: %s (push shaded)" % scenario.name)
 fig.tight_layout()
 fig.savefig(args.png, dpi=120)

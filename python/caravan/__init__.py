@@ -33,10 +33,11 @@ import os
 
 import numpy as np
 
+from . import _caravan
 from ._caravan import *  # noqa: F401,F403
 from ._caravan import _run
 
-__all__ = [name for name in dir() if not name.startswith("_")] + ["run", "read_run", "RunData"]
+__all__ = [name for name in dir(_caravan) if not name.startswith("_")] + ["run", "read_run", "RunData"]
 
 
 class RunData:

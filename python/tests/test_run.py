@@ -1,6 +1,8 @@
 """Scenarios and the closed loop from Python, against the command-line tool."""
 import os
+import signal
 import subprocess
+import threading
 
 import numpy as np
 import pytest
@@ -71,3 +73,20 @@ def test_run_refuses_an_inconsistent_config(tmp_path):
     scenario.config.gaits = [scenario.config.gaits[0]]  # one schedule for two robots
     with pytest.raises(ValueError, match="gait"):
         caravan.run(scenario, str(tmp_path / "run"))
+
+
+def test_run_stops_on_keyboard_interrupt(tmp_path):
+    scenario = caravan.load_scenario(scenario_path("scenarios/push.yaml"))
+    scenario.config.duration = 120.0  # half a minute of wall time: the interrupt ends it first
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            caravan.run(scenario, str(tmp_path / "run"), replay=False)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
+    data = caravan.read_run(str(tmp_path / "run"))
+    assert data.summary["outcome"] == "interrupted"
+    assert 0 < len(data.trajectory["t"]) < 120.0 * scenario.config.plant_rate
