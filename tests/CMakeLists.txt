@@ -23,3 +23,11 @@ foreach(src ${CARAVAN_TEST_SOURCES})
                                         caravan_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 endforeach()
+
+# The installed package (issue 13, items 2 and 3): install, move the prefix, build examples/cpp
+# against it and run it from there (tests/package/relocated_install_test.cmake).
+add_test(NAME package_relocated_install_test
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_test -DGENERATOR=${CMAKE_GENERATOR}
+          -DCXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/package/relocated_install_test.cmake)
+set_tests_properties(package_relocated_install_test PROPERTIES LABELS "package" TIMEOUT 900)

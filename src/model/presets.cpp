@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <set>
@@ -385,13 +384,6 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
 
 }  // namespace
 
-std::string DataDirectory() {
-  if (const char* env = std::getenv("CARAVAN_DATA_DIR"); env != nullptr && *env != '\0') return env;
-  std::error_code ec;
-  if (fs::is_directory(CARAVAN_DATA_DIR, ec)) return CARAVAN_DATA_DIR;
-  return CARAVAN_INSTALL_DATA_DIR;
-}
-
 std::vector<std::string> RobotPresetNames() {
   std::vector<std::string> names;
   std::error_code ec;
@@ -422,8 +414,16 @@ std::optional<RobotPresetDetails> LoadRobotPresetDetails(const std::string& name
   const fs::path file = fs::path(data_dir) / "presets" / (key + ".yaml");
   std::error_code ec;
   if (!plain || !fs::is_regular_file(file, ec)) {
-    return fail("unknown robot preset '" + name + "' (no file " + file.string() +
-                "); available: " + Join(RobotPresetNames()));
+    const std::vector<std::string> names = RobotPresetNames();
+    std::string message = "unknown robot preset '";
+    message.append(name).append("' (no file ").append(file.string()).append(")");
+    if (names.empty()) {
+      message.append("; no presets in ").append(data_dir).append(
+          ": set CARAVAN_DATA_DIR to the directory that holds presets/ and robots/ (share/caravan of an install)");
+    } else {
+      message.append("; available: ").append(Join(names));
+    }
+    return fail(message);
   }
   try {
     return LoadPresetFile(file.string(), data_dir);

@@ -57,8 +57,12 @@ struct UrdfLumped {
 std::optional<UrdfLumped> LumpQuadrupedUrdf(const std::string& path, double hip_angle, double thigh_angle,
                                             double calf_angle, std::string* error);
 
-/// Directory that holds robots/ and presets/: $CARAVAN_DATA_DIR, else the source tree, else the
-/// install prefix.
+/// Directory that holds robots/ and presets/, looked up at every call, first found wins:
+/// $CARAVAN_DATA_DIR; else PREFIX/share/caravan with PREFIX the directory of the program or shared
+/// library that holds this code or one of its three parents (so an install works wherever its prefix
+/// is moved); else, for a program inside the build tree, the source tree's data/, and for any other,
+/// PREFIX/share/caravan of the prefix the library was configured with (CMAKE_INSTALL_PREFIX). A
+/// program outside a moved prefix, or installed with another --prefix, sets $CARAVAN_DATA_DIR.
 std::string DataDirectory();
 
 /// Names of the preset files in DataDirectory()/presets, sorted ("a1", "aliengo", "laikago"; each

@@ -1,0 +1,12 @@
+# A project of your own on the installed Caravan package (issue 13, item 2):
+#   cmake -S examples/cpp -B build-example -DCMAKE_PREFIX_PATH=/where/caravan/is/installed
+#   cmake --build build-example && build-example/step_push
+cmake_minimum_required(VERSION 3.25)
+project(caravan_example LANGUAGES CXX)
+
+find_package(caravan 0.1 REQUIRED)
+
+add_executable(step_push step_push.cpp)
+target_compile_features(step_push PRIVATE cxx_std_20)
+target_link_libraries(step_push PRIVATE caravan::caravan)
+install(TARGETS step_push RUNTIME DESTINATION bin)
