@@ -15,6 +15,7 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <iostream>
@@ -222,6 +223,14 @@ int Model(const std::string& scenario_path, const std::string& out) {
   return kExitCompleted;
 }
 
+// A replay written by a build without the viewer bundle holds no 3D scene: say so where it is written.
+void NoteMissingViewer() {
+  if (caravan::ReplayHasViewer() || std::getenv("CARAVAN_REPLAY_TEMPLATE") != nullptr) return;
+  std::fprintf(stderr,
+               "caravan: this build has no 3D viewer (configured with -DCARAVAN_VIEWER=OFF): replay.html holds "
+               "the run's data without the 3D scene; run scripts/setup and build with -DCARAVAN_VIEWER=ON for it\n");
+}
+
 int Run(const std::string& scenario_path, const std::string& out_dir, bool overwrite, long export_qp_step,
         const std::string& plant, bool summary_only) {
   // Everything is loaded and checked before the run folder exists.
@@ -291,6 +300,7 @@ int Run(const std::string& scenario_path, const std::string& out_dir, bool overw
     // No trajectory to replay.
   } else if (replay_error.empty()) {
     std::printf("replay: %s\n", (fs::path(dir) / "replay.html").string().c_str());
+    NoteMissingViewer();
   } else {
     std::fprintf(stderr, "caravan: replay not written: %s\n", replay_error.c_str());
   }
@@ -323,6 +333,7 @@ int Replay(const std::string& run_dir, bool partial) {
     return kExitFailed;
   }
   std::printf("replay: %s\n", (fs::path(run_dir) / "replay.html").string().c_str());
+  NoteMissingViewer();
   return kExitCompleted;
 }
 

@@ -1,35 +1,60 @@
 # The HTML replay (issue 5). viewer/build.mjs bundles src/ with three.js (npm, pinned by
 # package-lock.json) into one page template with esbuild, and writes it as a C++ source that is
 # compiled into caravan_io, so WriteReplay needs no file beside the binary, in the build tree or
-# installed. Included from the root after the module libraries: add_subdirectory(viewer).
+# installed. The bundling needs node and (once) the network for npm ci, so it is not part of the
+# build (issue 13, item 4): scripts/setup runs scripts/bundle_viewer, which writes the bundle into
+# CARAVAN_VIEWER_BUNDLE_DIR with a stamp of its inputs; the build compiles it in and checks the stamp.
+# -DCARAVAN_VIEWER=OFF builds everything else. Included from the root after the module libraries.
 if(NOT TARGET caravan_io)
   message(FATAL_ERROR "viewer/: add_subdirectory(viewer) must come after the module libraries (caravan_io)")
 endif()
-
-find_program(CARAVAN_NODE NAMES node nodejs DOC "node, to bundle the replay viewer")
-if(NOT CARAVAN_NODE)
-  message(WARNING "viewer/: node not found, so replay.html will hold the run data without the 3D viewer; "
-                  "run scripts/setup and configure again")
+if(NOT CARAVAN_VIEWER)
+  message(STATUS "viewer/: CARAVAN_VIEWER=OFF: replay.html will hold the run data without the 3D viewer")
   return()
 endif()
 
-set(template_html ${CMAKE_CURRENT_BINARY_DIR}/replay_template.html)
-set(template_cpp ${CMAKE_CURRENT_BINARY_DIR}/replay_template_data.cpp)
-file(GLOB viewer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.js ${CMAKE_CURRENT_SOURCE_DIR}/src/*.html)
-add_custom_command(
-  OUTPUT ${template_html} ${template_cpp}
-  COMMAND ${CARAVAN_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/build.mjs --out ${template_html} --cpp ${template_cpp}
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/build.mjs ${viewer_sources}
-          ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
-  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
-  COMMENT "Bundling the replay viewer (three.js, esbuild)"
-  VERBATIM)
-add_custom_target(caravan_viewer DEPENDS ${template_html} ${template_cpp})
+set(CARAVAN_VIEWER_BUNDLE_DIR ${PROJECT_BINARY_DIR}/viewer-bundle CACHE PATH
+    "Where scripts/bundle_viewer wrote the replay viewer bundle (replay_template_data.cpp, inputs.sha256)")
+set(template_cpp ${CARAVAN_VIEWER_BUNDLE_DIR}/replay_template_data.cpp)
+set(stamp_script ${PROJECT_SOURCE_DIR}/cmake/viewer_bundle_stamp.cmake)
+set(stamp_args -DVIEWER_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUNDLE_DIR=${CARAVAN_VIEWER_BUNDLE_DIR} -DMODE=check)
+# Missing at configure time: say so now, with the command to run.
+if(NOT EXISTS ${template_cpp} OR NOT EXISTS ${CARAVAN_VIEWER_BUNDLE_DIR}/inputs.sha256)
+  message(FATAL_ERROR "viewer/: the replay viewer bundle is missing from ${CARAVAN_VIEWER_BUNDLE_DIR}. "
+    "Run `scripts/bundle_viewer ${CARAVAN_VIEWER_BUNDLE_DIR}` (scripts/setup does; its first run needs "
+    "the network for npm ci), or configure with -DCARAVAN_VIEWER=OFF to build without the 3D viewer.")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} ${stamp_args} -P ${stamp_script}
+                RESULT_VARIABLE stamp_rc ERROR_VARIABLE stamp_error)
+if(NOT stamp_rc EQUAL 0)
+  # Stale: the build fails below unless the bundle is remade before it runs.
+  message(WARNING "viewer/: ${stamp_error}")
+endif()
 
-# The generated source is visible here and in the root directory (policy CMP0118).
+# Stale at build time (viewer/ edited or updated since the bundle was made): the build fails, naming
+# the command, rather than compiling an old viewer in.
+file(GLOB_RECURSE viewer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*)
+set(checked ${CMAKE_CURRENT_BINARY_DIR}/viewer_bundle.checked)
+add_custom_command(
+  OUTPUT ${checked}
+  COMMAND ${CMAKE_COMMAND} ${stamp_args} -DCHECKED=${checked} -P ${stamp_script}
+  DEPENDS ${stamp_script} ${CMAKE_CURRENT_SOURCE_DIR}/build.mjs ${viewer_sources}
+          ${CMAKE_CURRENT_SOURCE_DIR}/package.json ${CMAKE_CURRENT_SOURCE_DIR}/package-lock.json
+          ${CARAVAN_VIEWER_BUNDLE_DIR}/inputs.sha256 ${template_cpp}
+  COMMENT "Checking the replay viewer bundle in ${CARAVAN_VIEWER_BUNDLE_DIR}"
+  VERBATIM)
+add_custom_target(caravan_viewer DEPENDS ${checked})
+
 target_sources(caravan_io PRIVATE ${template_cpp})
 target_compile_definitions(caravan_io PRIVATE CARAVAN_REPLAY_TEMPLATE_EMBEDDED)
 add_dependencies(caravan_io caravan_viewer)
+
+# The page's tests run in node (and headless Chromium): without node they are left out.
+find_program(CARAVAN_NODE NAMES node nodejs DOC "node, to run the replay viewer's tests")
+if(NOT CARAVAN_NODE)
+  message(STATUS "viewer/: node not found: the viewer's tests are left out")
+  return()
+endif()
 
 if(CARAVAN_BUILD_TESTS)
   enable_testing()

@@ -7,6 +7,7 @@
 // inline script and style run (by their SHA-256 hashes).
 //
 //   node build.mjs --out build/replay_template.html [--cpp build/replay_template_data.cpp]
+// (scripts/bundle_viewer DIR runs it with DIR/replay_template.html and DIR/replay_template_data.cpp)
 import { spawnSync } from 'node:child_process';
 import crypto from 'node:crypto';
 import fs from 'node:fs';
@@ -61,8 +62,9 @@ function parseArgs(argv) {
   return args;
 }
 
-// node_modules comes from `npm ci` in scripts/setup; a build tree made before it (or after the
-// lock file changed) installs it here, so that the build never uses packages the lock does not pin.
+// node_modules comes from `npm ci` in scripts/setup; when it is missing or older than the lock file
+// it is installed here (needs the network), so that the bundle never uses packages the lock does not
+// pin. Only scripts/bundle_viewer (run by scripts/setup) calls this script: the build never does.
 function ensureDependencies() {
   const installed = path.join(here, 'node_modules', '.package-lock.json');
   const lock = path.join(here, 'package-lock.json');

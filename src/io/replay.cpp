@@ -45,7 +45,7 @@ constexpr double kReplayRateHz = 60.0;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 #if !defined(CARAVAN_REPLAY_TEMPLATE_EMBEDDED)
-// Used when the library was built without node (no viewer): the data is still embedded, and the
+// Used when the library was built without the viewer (-DCARAVAN_VIEWER=OFF): the data is still embedded, and the
 // page says how to get the 3D replay. It runs no script and loads nothing (its policy says so).
 constexpr std::string_view kFallbackTemplate = R"html(<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -53,8 +53,9 @@ constexpr std::string_view kFallbackTemplate = R"html(<!DOCTYPE html>
 <title>Caravan replay (no viewer)</title></head>
 <body>
 <h1>Caravan replay</h1>
-<p>This library was built without the viewer (node and npm were not found), so this page holds the
-run's data but no 3D replay. Install them (<code>scripts/setup</code>), rebuild, and run
+<p>This library was built without the 3D viewer (configured with <code>-DCARAVAN_VIEWER=OFF</code>),
+so this page holds the run's data but no 3D replay. Run <code>scripts/setup</code> (it bundles the
+viewer), configure with <code>-DCARAVAN_VIEWER=ON</code>, rebuild, and run
 <code>caravan replay RUN_DIR</code> again. The static plot is in <code>fig5.svg</code>.</p>
 <script id="caravan-data" type="application/json">@@CARAVAN_DATA@@</script>
 </body></html>
@@ -160,6 +161,18 @@ std::string ReadJson(const fs::path& path, json& out) {
   }
   return "";
 }
+
+}  // namespace
+
+bool ReplayHasViewer() {
+#if defined(CARAVAN_REPLAY_TEMPLATE_EMBEDDED)
+  return true;
+#else
+  return false;
+#endif
+}
+
+namespace {
 
 // The template: $CARAVAN_REPLAY_TEMPLATE when set (viewer development), else the one compiled in,
 // else a page without the 3D viewer.

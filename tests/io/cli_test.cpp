@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "caravan/io/replay.hpp"
 #include "testing/cli.hpp"
 #include "testing/scratch_dir.hpp"
 
@@ -312,6 +313,20 @@ TEST_F(Cli, ReplayRefusesAnUnfinishedRunFolderUnlessPartial) {
   const Result partial = RunCli({"replay", cut.string(), "--partial"});
   EXPECT_TRUE(partial.exit_code == 0 || partial.exit_code == 1) << partial.out;
   EXPECT_NE(partial.out.find("partial"), std::string::npos) << partial.out;
+}
+
+// A build without the viewer bundle (-DCARAVAN_VIEWER=OFF) still writes replay.html, and the tool says
+// that its page has no 3D scene; a build with it says nothing of the kind (issue 13, item 4).
+TEST_F(Cli, ReplaySaysWhenThisBuildHasNoViewer) {
+  const fs::path done = FreshDir("replay_viewer");
+  ASSERT_EQ(RunCli({"run", TinyScenario("replay_viewer_yaml"), "--out", done.string()}).exit_code, 0);
+  const Result r = RunCli({"replay", done.string()});
+  ASSERT_TRUE(r.exit_code == 0 || r.exit_code == 1) << r.out;
+  const std::string page = ReadFile(done / "replay.html");
+  const bool noted = r.out.find("this build has no 3D viewer (configured with -DCARAVAN_VIEWER=OFF)") != std::string::npos;
+  EXPECT_EQ(noted, !caravan::ReplayHasViewer()) << r.out;
+  EXPECT_EQ(page.find("caravanReplay") != std::string::npos, caravan::ReplayHasViewer());
+  EXPECT_EQ(page.find("-DCARAVAN_VIEWER=OFF") != std::string::npos, !caravan::ReplayHasViewer());
 }
 
 TEST_F(Cli, HelpNamesTheExitCodes) {

@@ -9,4 +9,9 @@ namespace caravan {
 /// mpc.csv and summary.json in `run_dir`. Returns an empty string on success, else the error.
 std::string WriteReplay(const std::string& run_dir);
 
+/// Whether this library has the 3D viewer compiled in (the bundle scripts/setup makes). Without it
+/// (configured with -DCARAVAN_VIEWER=OFF) WriteReplay still writes replay.html with the run's data,
+/// but the page shows no 3D scene and says so; $CARAVAN_REPLAY_TEMPLATE overrides either.
+bool ReplayHasViewer();
+
 }  // namespace caravan
