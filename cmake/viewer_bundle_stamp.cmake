@@ -25,7 +25,7 @@ endforeach()
 string(SHA256 stamp "${listing}")
 
 set(stamp_file ${BUNDLE_DIR}/inputs.sha256)
-set(remake "scripts/bundle_viewer ${BUNDLE_DIR} (scripts/setup runs it; the first run needs the network for npm ci)")
+set(remake "scripts/bundle_viewer ${BUNDLE_DIR} (scripts/setup runs it for \${CARAVAN_BUILD_DIR:-build}/viewer-bundle; the first run needs the network for npm ci)")
 if(MODE STREQUAL "write")
   file(WRITE ${stamp_file} "${stamp}\n${listing}")
 elseif(MODE STREQUAL "check")

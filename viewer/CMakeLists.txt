@@ -21,8 +21,9 @@ set(stamp_args -DVIEWER_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUNDLE_DIR=${CARAVAN_V
 # Missing at configure time: say so now, with the command to run.
 if(NOT EXISTS ${template_cpp} OR NOT EXISTS ${CARAVAN_VIEWER_BUNDLE_DIR}/inputs.sha256)
   message(FATAL_ERROR "viewer/: the replay viewer bundle is missing from ${CARAVAN_VIEWER_BUNDLE_DIR}. "
-    "Run `scripts/bundle_viewer ${CARAVAN_VIEWER_BUNDLE_DIR}` (scripts/setup does; its first run needs "
-    "the network for npm ci), or configure with -DCARAVAN_VIEWER=OFF to build without the 3D viewer.")
+    "Run `scripts/bundle_viewer ${CARAVAN_VIEWER_BUNDLE_DIR}` (scripts/setup runs it for "
+    "\${CARAVAN_BUILD_DIR:-build}/viewer-bundle; the first run needs the network for npm ci), or "
+    "configure with -DCARAVAN_VIEWER=OFF to build without the 3D viewer.")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} ${stamp_args} -P ${stamp_script}
                 RESULT_VARIABLE stamp_rc ERROR_VARIABLE stamp_error)
