@@ -346,10 +346,29 @@ const Codec<Mat3> kInertia{"[xx, yy, zz] | [[3], [3], [3]], symmetric positive d
 /// The documentation being written: the sections, and the rows of the table of deprecated keys.
 struct Doc {
   std::string md, deprecated;
-  /// The keys of each documented map, by its path with "[]" for list indices; the paths documented by
-  /// more than one table (terrain, by kind) are `shared`.
+  /// The keys allowed in each map, by its path with "[]" for list indices, for the check before the tree
+  /// is built (Screen). A map reachable by several tables allows the keys of them all: terrain (one table
+  /// per kind), a single map given for a list (`commands`, a robot's `gait`) and `ditches: {random: ...}`.
   std::map<std::string, std::vector<std::string>> keys;
-  std::set<std::string> shared;
+  /// The keys of each table of such a path by the value of its map's `kind` (terrain).
+  std::map<std::string, std::map<std::string, std::vector<std::string>>> by_kind;
+
+  /// Allows `names` (too) in the map at `path`.
+  void Allow(const std::string& path, const std::vector<std::string>& names) {
+    std::vector<std::string>& allowed = keys[path];
+    for (const std::string& n : names) {
+      if (std::find(allowed.begin(), allowed.end(), n) == allowed.end()) allowed.push_back(n);
+    }
+  }
+  /// The keys allowed in the map at `path` whose `kind` is `kind` ("" when not given before the key);
+  /// null for a map the schema does not document.
+  const std::vector<std::string>* Allowed(const std::string& path, const std::string& kind) const {
+    if (const auto it = by_kind.find(path); it != by_kind.end()) {
+      if (const auto k = it->second.find(kind); k != it->second.end()) return &k->second;
+    }
+    const auto it = keys.find(path);
+    return it == keys.end() ? nullptr : &it->second;
+  }
 };
 
 /// A default for the docs: "[0, 0, -9.81]", "1e-08", "true".
@@ -435,15 +454,22 @@ struct Table {
                std::move(name), or_one ? "list of maps, or one map" : "list of maps", "", std::move(doc),
                [&table, get, or_one](const At& a, T& t) { get(t) = table.ReadList(a, or_one); },
                [&table, get](const T& t) { return table.WriteList(get(t)); })
-        .Sub([&table](const std::string& p, int level, Doc& d) { table.Document(p + "[]", "", level, d); });
+        .Sub([&table, or_one](const std::string& p, int level, Doc& d) {
+          table.Document(p + "[]", "", level, d);
+          if (or_one) d.Allow(p, table.KeyNames());  // one map instead of the list
+        });
+  }
+
+  std::vector<std::string> KeyNames() const {
+    std::vector<std::string> names;
+    for (const Key<T>& k : keys) names.push_back(k.name);
+    return names;
   }
 
   /// `a` may be absent: then only `before`, `after` and the `always` keys run.
   void Read(const At& a, T& t) const {
     if (a) {
-      std::vector<std::string> names;
-      for (const Key<T>& k : keys) names.push_back(k.name);
-      a.CheckKeys(names);
+      a.CheckKeys(KeyNames());
       for (const Key<T>& k : keys) {
         if (!k.required.empty() && !a[k.name]) a[k.name].Fail(k.required);
       }
@@ -499,9 +525,7 @@ struct Table {
     d.md +=
         std::string(Z(std::min(level, 6)), '#') + " " + (title.empty() ? "`" + path + "`" : title) + "\n\n";
     if (!note.empty()) d.md += note + "\n\n";
-    std::vector<std::string> names;
-    for (const Key<T>& k : keys) names.push_back(k.name);
-    if (!d.keys.emplace(path, std::move(names)).second) d.shared.insert(path);
+    d.Allow(path, KeyNames());
     d.md += "| key | type | unit | default | meaning |\n|---|---|---|---|---|\n";
     const T defaults{};
     for (const Key<T>& k : keys) {
@@ -973,7 +997,10 @@ void FillRobot(Table<RobotEntry>& t) {
        [](const At& a, RobotEntry& e) { e.gaits = ReadGaits(a); },
        [](const RobotEntry& e) { return Of<FillGait>().WriteList(e.gaits); })
       .Default("`" + Gait::Stand().name + "`")
-      .Sub([](const std::string& p, int level, Doc& d) { Of<FillGait>().Document(p + "[]", "", level, d); });
+      .Sub([](const std::string& p, int level, Doc& d) {
+        Of<FillGait>().Document(p + "[]", "", level, d);
+        d.Allow(p, Of<FillGait>().KeyNames());  // one map instead of the list
+      });
   t.Field("phase_shift", kNumber, AT(phase_shift), "cycles", "added to every gait's phase");
   t.after = [](const At& a, RobotEntry& e) {
     const RobotDescription& r = e.robot;
@@ -1320,6 +1347,9 @@ void FillScenario(Table<Scenario>& t) {
         Of<FillFlat>().Document(p, "`terrain` with kind: flat", level, d);
         Of<FillRamp>().Document(p, "`terrain` with kind: ramp", level, d);
         Of<FillHeightField>().Document(p, "`terrain` with kind: heightfield", level, d);
+        d.by_kind[p] = {{"flat", Of<FillFlat>().KeyNames()},
+                        {"ramp", Of<FillRamp>().KeyNames()},
+                        {"heightfield", Of<FillHeightField>().KeyNames()}};
       });
   t.Custom(
        "ditches", "list of maps | {random: map}", "", "no stance foot may be in a ditch (11)",
@@ -1336,6 +1366,7 @@ void FillScenario(Table<Scenario>& t) {
       .Sub([](const std::string& p, int level, Doc& d) {
         Of<FillDitch>().Document(p + "[]", "", level, d);
         Of<FillRandomDitches>().Document(p + ".random", "", level, d);
+        d.Allow(p, {"random"});
       });
   t.List("regions", Of<FillRegion>(), AT(config.terrain.allowed_regions),
          "when given, every stance foot must be inside one of them");
@@ -1388,7 +1419,9 @@ const Doc& Schema() {
 
 // Checks the event stream before any tree is built: one document; no explicit tags (`!!str 5` must not
 // turn a number into a string, nor `!!float` a string into a number); the keys of every map the schema
-// documents known, so that a huge value under a misspelt key fails at the key, before it is parsed.
+// documents known, so that a huge value under a misspelt key fails at the key, before it is parsed. A map
+// reachable by several tables allows the keys of them all (Doc::keys), a terrain's those of its kind once
+// `kind` was read; the tree's check then refuses what is wrong for the table that reads the map.
 class Screen : public YAML::EventHandler {
  public:
   explicit Screen(std::string file) : file_(std::move(file)) {}
@@ -1408,13 +1441,13 @@ class Screen : public YAML::EventHandler {
   void OnSequenceStart(const YAML::Mark& mark, const std::string& tag, YAML::anchor_t,
                        YAML::EmitterStyle::value) override {
     const auto [path, schema] = Node(mark, tag, nullptr);
-    stack_.push_back({path, schema, false, false, "", 0});
+    stack_.push_back({path, schema, false, false, "", 0, ""});
   }
   void OnSequenceEnd() override { stack_.pop_back(); }
   void OnMapStart(const YAML::Mark& mark, const std::string& tag, YAML::anchor_t,
                   YAML::EmitterStyle::value) override {
     const auto [path, schema] = Node(mark, tag, nullptr);
-    stack_.push_back({path, schema, true, false, "", 0});
+    stack_.push_back({path, schema, true, false, "", 0, ""});
   }
   void OnMapEnd() override { stack_.pop_back(); }
 
@@ -1426,6 +1459,7 @@ class Screen : public YAML::EventHandler {
     bool value = false;  ///< a map's next node is a value (else a key)
     std::string key;     ///< the last key read
     size_t index = 0;    ///< a list's next index
+    std::string kind;    ///< a map's `kind`, once read (it picks the terrain's table)
   };
 
   [[noreturn]] void Fail(const YAML::Mark& mark, const std::string& key, const std::string& problem) const {
@@ -1452,6 +1486,7 @@ class Screen : public YAML::EventHandler {
         path = Join(f.path, f.key);
         schema = Join(f.schema, f.key);
         f.value = false;
+        if (scalar && f.key == "kind") f.kind = *scalar;
       }
     }
     // "?": none (a plain scalar, a map or a list); "!": a quoted scalar. Anything else was written out.
@@ -1459,13 +1494,10 @@ class Screen : public YAML::EventHandler {
       Fail(mark, path, "explicit YAML tags are not allowed (got '" + tag + "'); write the value plainly");
     }
     if (key && scalar) {
-      const Doc& d = Schema();
-      const std::string& map = stack_.back().schema;
-      if (const auto it = d.keys.find(map); it != d.keys.end() && !d.shared.count(map)) {
-        const std::vector<std::string>& allowed = it->second;
-        if (std::find(allowed.begin(), allowed.end(), *scalar) == allowed.end()) {
-          Fail(mark, path, UnknownKey(*scalar, allowed));
-        }
+      const Frame& f = stack_.back();
+      if (const std::vector<std::string>* allowed = Schema().Allowed(f.schema, f.kind);
+          allowed && std::find(allowed->begin(), allowed->end(), *scalar) == allowed->end()) {
+        Fail(mark, path, UnknownKey(*scalar, *allowed));
       }
     }
     return {path, schema};

@@ -614,5 +614,48 @@ TEST(ScenarioBounds, AHugeListUnderAnUnknownKeyFailsAtTheKeyQuickly) {
   EXPECT_LT(SecondsToRefuse(nested), 0.2);
 }
 
+// The maps that more than one table reads -- terrain (a table per kind), a single map given for a list
+// (commands, a robot's gait) and `ditches: {random: ...}` -- are checked before the tree is built too:
+// each file ends in a syntax error, which the loader reports only if it parsed on past the unknown key.
+TEST(ScenarioBounds, UnknownKeysInMapsReadBySeveralTablesFailAtTheKeyBeforeTheRestIsParsed) {
+  auto huge_list = [](std::string text, const std::string& indent) {
+    while (text.size() < (5u << 20)) text += indent + "- [1.5, 2.5, 3.5]\n";
+    return text + "after: [1, 2\n";  // never closed
+  };
+  const std::string robot = "robots:\n  - preset: laikago\n    handle: [1.2, 0, 0]\n";
+  struct Case {
+    std::string name, text, indent, error;
+  };
+  const std::vector<Case> cases = {
+      {"terrain_no_kind", std::string(kMinimal) + "terrain:\n  height: 0.1\n  junk:\n", "    ",
+       ":7:3: terrain.junk: unknown key (allowed here: kind, height, H, kappa, x_g, base, origin, spacing, nx, "
+       "ny, heights)"},
+      // Once the kind is known, its own table's keys: the message the tree's check gives.
+      {"terrain_ramp", std::string(kMinimal) + "terrain:\n  kind: ramp\n  x_g: 1.0\n  jnuk:\n", "    ",
+       ":8:3: terrain.jnuk: unknown key (allowed here: kind, H, kappa, x_g, base)"},
+      {"terrain_flat_heights", std::string(kMinimal) + "terrain:\n  kind: flat\n  heights:\n", "    ",
+       ":7:3: terrain.heights: unknown key; did you mean 'height'? (allowed here: kind, height)"},
+      {"commands_one_map", std::string(kMinimal) + "commands:\n  vx: 0.1\n  junk:\n", "    ",
+       ":7:3: commands.junk: unknown key (allowed here: at, vx, vy, yaw_rate)"},
+      {"gait_one_map", robot + "    gait:\n      gait: trot\n      periods:\n", "        ",
+       ":6:7: robots[0].gait.periods: unknown key; did you mean 'period'?"},
+      {"ditches_map", std::string(kMinimal) + "ditches:\n  randon:\n", "    ",
+       ":6:3: ditches.randon: unknown key; did you mean 'random'? (allowed here: random)"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::string text = huge_list(c.text, c.indent);
+    const std::string e = LoadError(c.name + ".yaml", text);
+    EXPECT_NE(e.find(c.name + ".yaml" + c.error), std::string::npos) << e.substr(0, 300);
+    EXPECT_LT(SecondsToRefuse(text), 0.2);  // the tree of the list takes seconds and half a gigabyte
+  }
+  // What the tables allow still loads, in each form.
+  EXPECT_EQ(LoadError("ok.yaml", robot + "    gait: {gait: trot, period: 0.5}\ncommands: {vx: 0.1}\n"
+                                         "terrain: {x_g: 1.0, kind: ramp}\n"
+                                         "ditches: {random: {count: 2, max_width: 0.1, x_range: [1, 3]}}\n"),
+            "");
+}
+
 }  // namespace
 }  // namespace caravan
+
