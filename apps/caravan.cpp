@@ -77,7 +77,8 @@ class CliObserver final : public caravan::RunObserver {
         std::fprintf(stderr, "%scaravan: QP of MPC step %ld (t = %.3f s) written to %s_{H,g,E,e}.mtx and %s.json\n",
                      tty_ ? "\n" : "", mpc_steps_, view.time, export_prefix_.c_str(), export_prefix_.c_str());
       } else {
-        std::fprintf(stderr, "%scaravan: could not export the QP: %s\n", tty_ ? "\n" : "", error.c_str());
+        // A write into the run folder like the others: the run stops, exit 3, summary.json says io_error.
+        writer_.ReportWriteError(error);
       }
     }
     ++mpc_steps_;

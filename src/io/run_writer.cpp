@@ -401,6 +401,10 @@ void RunWriter::Fail(const std::string& path, int err, bool& file_failed) {
   if (error_.empty()) error_ = WriteErrorMessage(path, err);
 }
 
+void RunWriter::ReportWriteError(const std::string& message) {
+  if (error_.empty()) error_ = message;
+}
+
 void RunWriter::EndRow(std::FILE* file, const std::string& path, long& rows, bool& file_failed) {
   row_[row_size_++] = '\n';
   if (!file_failed) {

@@ -1,6 +1,11 @@
 #include "caravan/qp/sparse_kkt.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -51,9 +56,27 @@ bool AllDataFinite(const OcpQp& qp) {
   return qp.x0.allFinite();
 }
 
+// Writes `text` to `path`, every step checked (open, write, flush, sync, close): "" or "cannot write
+// <path>: <strerror>", the run folder's message for a failed write (io/run_writer.cpp).
+std::string WriteFileChecked(const std::string& path, const std::string& text) {
+  int err = 0;
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) {
+    err = errno;
+  } else {
+    if (std::fwrite(text.data(), 1, text.size(), f) != text.size() || std::fflush(f) != 0) err = errno;
+    // fsync: some filesystems report a full disk only at write-back; a device or a pipe cannot be synced.
+    if (err == 0 && ::fsync(fileno(f)) != 0 && errno != EINVAL && errno != EROFS && errno != ENOTSUP) err = errno;
+    if (std::fclose(f) != 0 && err == 0) err = errno;
+  }
+  if (err == 0) return "";
+  std::string message = "cannot write ";
+  message.append(path).append(": ").append(std::strerror(err));
+  return message;
+}
+
 std::string WriteCoordinate(const SparseMatrixD& m, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) return "cannot open " + path + " for writing";
+  std::ostringstream out;
   out.precision(std::numeric_limits<double>::max_digits10);
   out << "%%MatrixMarket matrix coordinate real general\n"
       << m.rows() << ' ' << m.cols() << ' ' << m.nonZeros() << '\n';
@@ -62,16 +85,15 @@ std::string WriteCoordinate(const SparseMatrixD& m, const std::string& path) {
       out << it.row() + 1 << ' ' << it.col() + 1 << ' ' << it.value() << '\n';
     }
   }
-  return out ? "" : "failed writing " + path;
+  return WriteFileChecked(path, out.str());
 }
 
 std::string WriteArray(const VectorXd& v, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) return "cannot open " + path + " for writing";
+  std::ostringstream out;
   out.precision(std::numeric_limits<double>::max_digits10);
   out << "%%MatrixMarket matrix array real general\n" << v.size() << " 1\n";
   for (Eigen::Index i = 0; i < v.size(); ++i) out << v[i] << '\n';
-  return out ? "" : "failed writing " + path;
+  return WriteFileChecked(path, out.str());
 }
 
 // A Matrix Market file as ExportQpMatrixMarket writes it: real general, coordinate or array.
@@ -284,11 +306,7 @@ std::string ExportQpMatrixMarket(const OcpQp& qp, const std::string& prefix) {
   meta["multiplier_convention"] = "H z + g + E'y = 0; y[row_offset[k]..] is lam_k";
   meta["files"] = {{"H", prefix + "_H.mtx"}, {"g", prefix + "_g.mtx"}, {"E", prefix + "_E.mtx"},
                    {"e", prefix + "_e.mtx"}};
-  const std::string path = prefix + ".json";
-  std::ofstream out(path);
-  if (!out) return "cannot open " + path + " for writing";
-  out << meta.dump(2) << '\n';
-  return out ? "" : "failed writing " + path;
+  return WriteFileChecked(prefix + ".json", meta.dump(2) + "\n");
 }
 
 void SparseKktSolver::Setup(const OcpQpDims& dims) {

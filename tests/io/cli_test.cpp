@@ -379,6 +379,32 @@ TEST_F(Cli, ExportQpWritesMatrixMarketFilesOfTheStagewiseQp) {
   EXPECT_FALSE(fs::exists(bad));
 }
 
+// The QP files are written like the run folder's files: one that cannot be written (here a link to
+// /dev/full, whose writes fail with ENOSPC as a full disk's do) ends the run with exit code 3, one line
+// naming the file and the OS error, and a summary.json that says io_error.
+TEST_F(Cli, ExportQpWriteErrorEndsTheRunWithExitCodeThreeAndSaysWhichFile) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  const fs::path out = FreshDir("export_qp_full");
+  fs::create_directories(out);
+  const fs::path g = out / "qp_step3_g.mtx";
+  fs::create_symlink("/dev/full", g);  // not a run file: --overwrite keeps it
+  const Result r = RunCli({"run", TestScenario("short_push.yaml"), "--out", out.string(), "--overwrite",
+                           "--export-qp", "3"});
+  EXPECT_EQ(r.exit_code, 3) << r.out;
+  std::string message = "cannot write ";
+  message.append(g.string()).append(": ").append(std::strerror(ENOSPC));
+  EXPECT_NE(r.out.find("caravan: " + message + "\n"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("written to"), std::string::npos) << r.out;
+  const auto s = nlohmann::json::parse(ReadFile(out / "summary.json"));
+  EXPECT_EQ(s["outcome"], "io_error");
+  EXPECT_EQ(s["io_error"], message);
+  // Stopped right after MPC step 3 (of 60), with the rows it states on disk.
+  const long rows = s["rows"]["trajectory"].get<long>();
+  EXPECT_LT(rows, 1000);
+  EXPECT_EQ(rows + 1, static_cast<long>(Lines(ReadFile(out / "trajectory.csv")).size()));
+  EXPECT_EQ(s["rows"]["mpc"].get<long>() + 1, static_cast<long>(Lines(ReadFile(out / "mpc.csv")).size()));
+}
+
 }  // namespace
 
 namespace {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -236,8 +238,22 @@ TEST(SparseKktTest, ImportQpMatrixMarketReadsBackWhatExportWrote) {
 TEST(SparseKktTest, ExportQpMatrixMarketReportsErrors) {
   OcpQp qp;
   MakeRandomOcpQp(VaryingDims(), 7, qp);
-  const std::string error = ExportQpMatrixMarket(qp, "/nonexistent_caravan_dir/qp");
-  EXPECT_NE(error.find("cannot open /nonexistent_caravan_dir/qp_H.mtx"), std::string::npos) << error;
+  EXPECT_EQ(ExportQpMatrixMarket(qp, "/nonexistent_caravan_dir/qp"),
+            std::string("cannot write /nonexistent_caravan_dir/qp_H.mtx: ") + std::strerror(ENOENT));
+  // A write that fails after the file opened (a full disk; /dev/full fails every write with ENOSPC)
+  // is reported too, naming the file, whichever of the five it is.
+  if (std::filesystem::exists("/dev/full")) {
+    for (const char* file : {"_H.mtx", "_g.mtx", "_E.mtx", "_e.mtx", ".json"}) {
+      SCOPED_TRACE(file);
+      const auto dir = TempDir(std::string("full") + file);
+      const std::string prefix = (dir / "qp").string();
+      std::filesystem::create_symlink("/dev/full", prefix + file);
+      std::string message = "cannot write ";
+      message.append(prefix).append(file).append(": ").append(std::strerror(ENOSPC));
+      EXPECT_EQ(ExportQpMatrixMarket(qp, prefix), message);
+      std::filesystem::remove_all(dir);
+    }
+  }
   qp.S[1].resize(1, 5);
   EXPECT_EQ(ExportQpMatrixMarket(qp, "/tmp/unused"), "size mismatch: S[1] is 1x5, expected 0x5");
 }

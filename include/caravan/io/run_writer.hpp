@@ -91,7 +91,13 @@ class RunWriter : public RunObserver {
   void Finish(const RunSummary& summary);
   const std::string& run_dir() const { return run_dir_; }
 
-  /// True after a write to trajectory.csv or mpc.csv failed; error() is its one-line message.
+  /// A write the run makes beside these files failed (`caravan run --export-qp`), with `message` in the
+  /// form "cannot write <path>: <strerror>": kept as a failed write of the run folder (the first one
+  /// counts), so StopRequested() turns true and Finish() states it in summary.json.
+  void ReportWriteError(const std::string& message);
+
+  /// True after a write to trajectory.csv or mpc.csv (or one reported) failed; error() is its one-line
+  /// message.
   bool failed() const { return !error_.empty(); }
   const std::string& error() const { return error_; }
   /// Rows known to be on disk: flushed without an error.

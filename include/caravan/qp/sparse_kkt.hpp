@@ -33,7 +33,8 @@ void BuildSparseQp(const OcpQp& qp, SparseQp& out);
 /// Writes H, g, E, e as Matrix Market files `<prefix>_H.mtx`, `<prefix>_g.mtx`, `<prefix>_E.mtx`,
 /// `<prefix>_e.mtx` (matrices in coordinate, vectors in array format, 17 significant digits) and
 /// `<prefix>.json` with the stage dimensions and the variable order. Returns an empty string on
-/// success, else the error.
+/// success, else the error: "cannot write <file>: <strerror>" when a file cannot be opened, written,
+/// flushed, synced or closed (a full disk), "size mismatch: ..." for inconsistent sizes.
 std::string ExportQpMatrixMarket(const OcpQp& qp, const std::string& prefix);
 
 /// Reads what ExportQpMatrixMarket wrote under `prefix` back into `qp` (resized to the stage dims of
