@@ -1,5 +1,5 @@
 # The libFuzzer target for the scenario loader (-DCARAVAN_FUZZ=ON, clang only); scripts/fuzz builds it
-# in build-fuzz/ with the whole tree instrumented. The regression inputs replay as a ctest.
+# in build-sanitize/ (shared with scripts/sanitize) with the whole tree instrumented. The regression inputs replay as a ctest.
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(WARNING "fuzz/: CARAVAN_FUZZ needs clang (got ${CMAKE_CXX_COMPILER_ID}); no fuzz target")
   return()

@@ -11,6 +11,7 @@ target_compile_definitions(caravan_testing_base INTERFACE
 
 # One executable per test file, named after its folder and file: tests/model/dynamics_test.cpp
 # becomes model_dynamics_test.
+set(CARAVAN_SCENARIO_SUITES "*Experiments.*")
 file(GLOB_RECURSE CARAVAN_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${CARAVAN_TEST_SOURCES})
   file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${src})
@@ -21,5 +22,10 @@ foreach(src ${CARAVAN_TEST_SOURCES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE caravan_testing_base caravan_${module} GTest::gtest_main
                                         caravan_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+  # Labels: `unit`, the module, and `scenario` on the scenario outcome tests (whole closed-loop runs of
+  # the shipped experiments, suites named *Experiments), which scripts/sanitize leaves out.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${CARAVAN_SCENARIO_SUITES}"
+                       PROPERTIES LABELS "unit;${module}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${CARAVAN_SCENARIO_SUITES}"
+                       PROPERTIES LABELS "unit;${module};scenario")
 endforeach()
