@@ -22,10 +22,11 @@ foreach(src ${CARAVAN_TEST_SOURCES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE caravan_testing_base caravan_${module} GTest::gtest_main
                                         caravan_warnings)
-  # Labels: `unit`, the module, and `scenario` on the scenario outcome tests (whole closed-loop runs of
-  # the shipped experiments, suites named *Experiments), which scripts/sanitize leaves out.
+  # The label `scenario` instead of `unit` on the scenario outcome tests (whole closed-loop runs of the
+  # shipped experiments, suites named *Experiments), which scripts/sanitize leaves out. One label each:
+  # gtest_discover_tests passes PROPERTIES on as a flat list, so a list of labels would not survive.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${CARAVAN_SCENARIO_SUITES}"
-                       PROPERTIES LABELS "unit;${module}")
+                       PROPERTIES LABELS unit)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${CARAVAN_SCENARIO_SUITES}"
-                       PROPERTIES LABELS "unit;${module};scenario")
+                       PROPERTIES LABELS scenario)
 endforeach()

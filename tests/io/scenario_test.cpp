@@ -620,7 +620,7 @@ TEST(ScenarioBounds, AHugeListUnderAnUnknownKeyFailsAtTheKeyQuickly) {
 TEST(ScenarioBounds, UnknownKeysInMapsReadBySeveralTablesFailAtTheKeyBeforeTheRestIsParsed) {
   auto huge_list = [](std::string text, const std::string& indent) {
     while (text.size() < (5u << 20)) text += indent + "- [1.5, 2.5, 3.5]\n";
-    return text + "after: [1, 2\n";  // never closed
+    return text + "duration: [1, 2\n";  // never closed
   };
   const std::string robot = "robots:\n  - preset: laikago\n    handle: [1.2, 0, 0]\n";
   struct Case {
