@@ -177,18 +177,24 @@ KktResidual ComputeKktResidual(const OcpQp& qp, const OcpQpSolution& sol) {
   }
   const int N = qp.dims.horizon();
   auto inf_norm = [](const VectorXd& v) { return v.size() == 0 ? 0.0 : v.lpNorm<Eigen::Infinity>(); };
+  // M v for the symmetric M stored in its lower triangle; an empty block (nu = 0) gives an empty
+  // vector without entering Eigen's product, which binds a reference to its null data (UBSan).
+  auto sym = [](const Eigen::MatrixXd& M, const VectorXd& v) -> VectorXd {
+    if (M.size() == 0) return VectorXd::Zero(M.rows());
+    return M.selfadjointView<Eigen::Lower>() * v;
+  };
   for (int k = 0; k < N; ++k) {
     // dL/dx_k and dL/du_k of the Lagrangian in the header.
-    const VectorXd rx = qp.Q[k].selfadjointView<Eigen::Lower>() * sol.x[k] +
+    const VectorXd rx = sym(qp.Q[k], sol.x[k]) +
                         qp.S[k].transpose() * sol.u[k] + qp.q[k] +
                         qp.A[k].transpose() * sol.lam[k + 1] - sol.lam[k];
-    const VectorXd ru = qp.S[k] * sol.x[k] + qp.R[k].selfadjointView<Eigen::Lower>() * sol.u[k] +
+    const VectorXd ru = qp.S[k] * sol.x[k] + sym(qp.R[k], sol.u[k]) +
                         qp.r[k] + qp.B[k].transpose() * sol.lam[k + 1];
     res.stationarity = std::max({res.stationarity, inf_norm(rx), inf_norm(ru)});
     const VectorXd defect = qp.A[k] * sol.x[k] + qp.B[k] * sol.u[k] + qp.b[k] - sol.x[k + 1];
     res.equality = std::max(res.equality, inf_norm(defect));
   }
-  const VectorXd rN = qp.Q[N].selfadjointView<Eigen::Lower>() * sol.x[N] + qp.q[N] - sol.lam[N];
+  const VectorXd rN = sym(qp.Q[N], sol.x[N]) + qp.q[N] - sol.lam[N];
   res.stationarity = std::max(res.stationarity, inf_norm(rN));
   res.equality = std::max(res.equality, inf_norm(VectorXd(sol.x[0] - qp.x0)));
   // A NaN anywhere must not hide behind std::max (which drops NaN comparisons).
