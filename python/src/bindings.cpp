@@ -699,6 +699,29 @@ PYBIND11_MODULE(_caravan, m) {
       .def("change_gait", &Mpc::ChangeGait, py::arg("robot"), py::arg("gait"), py::arg("time"))
       .def("set_terrain", &Mpc::SetTerrain, py::arg("terrain"))
       .def("set_payload", &Mpc::SetPayload, py::arg("mass"), py::arg("com_B"))
+      .def(
+          "set_external_forces",
+          [](Mpc& mpc, const Array& f) {
+            const int bodies = mpc.team().num_robots() + 1;
+            RequireShape(f, {bodies, 3}, "external forces (bodies = payload and robots, xyz world [N])");
+            auto a = f.unchecked<2>();
+            std::vector<Vec3> forces(static_cast<size_t>(bodies));
+            for (int b = 0; b < bodies; ++b) forces[static_cast<size_t>(b)] = Vec3(a(b, 0), a(b, 1), a(b, 2));
+            mpc.SetExternalForces(forces);
+          },
+          py::arg("force_W"),
+          "Known external forces (R+1, 3) on each body's CoM, world [N], from the next step() on "
+          "(Mpc::SetExternalForces)")
+      .def_property_readonly("external_forces",
+                             [](const Mpc& mpc) {
+                               const std::vector<Vec3>& f = mpc.external_forces();
+                               Array out({static_cast<py::ssize_t>(f.size()), py::ssize_t{3}});
+                               auto a = out.mutable_unchecked<2>();
+                               for (size_t b = 0; b < f.size(); ++b) {
+                                 for (int j = 0; j < 3; ++j) a(static_cast<py::ssize_t>(b), j) = f[b][j];
+                               }
+                               return out;
+                             })
       .def_property_readonly("payload_mass", &Mpc::payload_mass)
       .def_property_readonly("payload_com", [](const Mpc& mpc) { return Vec3(mpc.payload_com()); })
       .def_property_readonly("num_robots", [](const Mpc& mpc) { return mpc.team().num_robots(); })

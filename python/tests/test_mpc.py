@@ -166,3 +166,25 @@ def test_team_terrain_gaits_and_settings_built_in_code():
     assert mpc.stats()["succeeded"], mpc.stats()
     # The second robot's gait is half a cycle behind the first's: opposite diagonals in stance.
     assert not np.array_equal(plan["contacts"][:, 0], plan["contacts"][:, 1])
+
+
+def test_external_forces_reach_the_plan_and_bad_shapes_are_refused():
+    # A push the controller is told of (Mpc::SetExternalForces) is planned against from the next
+    # step: the stance forces at stage 0 change; zeros give the plan of a controller never told.
+    config = caravan.load_scenario(scenario_path("scenarios/push.yaml")).config
+    x, feet = config.initial_state()
+    told, untold, zeros = caravan.Mpc(config), caravan.Mpc(config), caravan.Mpc(config)
+    push = np.zeros((3, 3))
+    push[1, 1] = 120.0
+    told.set_external_forces(push)
+    zeros.set_external_forces(np.zeros((3, 3)))
+    a, b, c = told.step(0.0, x, feet), untold.step(0.0, x, feet), zeros.step(0.0, x, feet)
+    assert np.array_equal(told.external_forces, push)
+    assert np.array_equal(b["u"], c["u"])
+    assert np.max(np.abs(a["u"][0] - b["u"][0])) > 1.0
+    with pytest.raises(ValueError, match=r"expected shape \(3, 3\), got \(2, 3\)"):
+        told.set_external_forces(np.zeros((2, 3)))
+    bad = push.copy()
+    bad[2, 0] = np.inf
+    with pytest.raises(ValueError, match="SetExternalForces: the force on body 2"):
+        told.set_external_forces(bad)
