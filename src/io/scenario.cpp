@@ -764,6 +764,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Field("reinit_position", kPositive, AT(mpc.reinit_position), "m",
           "a measured body farther than this from the plan's prediction re-initializes the warm start");
   t.Field("reinit_angle", kPositive, AT(mpc.reinit_angle), "rad", "the same for orientations");
+  t.Field("warm_start_tail", kBool, AT(mpc.warm_start_tail), "",
+          "stages a warm-start shift fills get their foot forces spread over the feet in stance there; false: held as is");
   t.Map("weights", Of<FillWeights>(), AT(mpc.ocp.weights), "cost weights");
   t.Map("penalty", Of<FillPenalty>(), AT(mpc.ocp.penalty), "penalty (15) per inequality family");
   t.Map("constraints", Of<FillConstraints>(), AT(mpc.ocp.constraints), "which inequalities are enforced");

@@ -215,6 +215,37 @@ void ColdStart(MpcProblem& p, const TeamState& measured) {
   }
 }
 
+// The stages a shift filled by holding the old last one (k >= N - shift): their contact flags are new
+// (the old plan never saw them), so each robot's held foot forces are redistributed over the feet in
+// stance at k, equally (their sum, which carries the weights, kept), and the landings start at the
+// reference footholds, as in a cold start (a held stage with no upward force, e.g. a pronk's flight,
+// gives the feet the cold start's weight share instead). Hand wrenches stay held. Without this a foot that enters
+// stance in the new tail starts at zero force and the next QP step there is the whole weight share
+// (measured on the trot: 150-375 N per step at stages 11-14, which stiff penalties such as the
+// actuator limits turn into runaway iterates).
+void WarmStartTail(MpcProblem& p, int shift) {
+  const TeamDescription& team = p.ocp.team();
+  const int N = p.ocp.horizon(), R = team.num_robots();
+  const double g = -team.gravity.z();
+  for (int k = std::max(0, N - shift); k < N; ++k) {
+    for (int i = 0; i < R; ++i) {
+      RobotOcpInput& u = p.it.u[Z(k)][Z(i)];
+      const ContactFlags& s = p.ocp.contacts()[Z(k)][Z(i)];
+      int n_stance = 0;
+      Vec3 total = Vec3::Zero();
+      for (int f = 0; f < kNumFeet; ++f) {
+        n_stance += s[Z(f)] ? 1 : 0;
+        total += u.f_W[Z(f)];
+      }
+      if (!(total.z() > 0.0)) total = Vec3(0.0, 0.0, team.robots[Z(i)].mass * g + team.payload.mass * g / R);
+      for (int f = 0; f < kNumFeet; ++f) {
+        u.f_W[Z(f)] = (s[Z(f)] && n_stance > 0) ? Vec3(total / n_stance) : Vec3::Zero();
+        u.land_W[Z(f)] = p.ocp.references()[Z(k + 1)].foothold[Z(i)][Z(f)].head<2>();
+      }
+    }
+  }
+}
+
 // Shift the plan by `shift` stages (the warm start of real-time iteration); beyond the horizon
 // every stage holds the last one.
 void Shift(MpcProblem& p, int shift) {
@@ -312,8 +343,10 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   // is then the previous plan's prediction of the measurement; far from it, the warm start is
   // dropped for a cold start (its QPs would linearize too far from the solution and fail).
   const bool first = !p.initialized;
+  int shift = 0;
   if (!first) {
-    Shift(p, Intervals(time - p.t_prev, os.dt, N));
+    shift = Intervals(time - p.t_prev, os.dt, N);
+    Shift(p, shift);
     for (int b = 0; b <= R; ++b) {
       const BodyState& predicted = p.it.x[0][Z(b)];
       stats_.prediction_error_position =
@@ -354,7 +387,11 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
     }
   }
 
-  if (cold) ColdStart(p, m);
+  if (cold) {
+    ColdStart(p, m);
+  } else if (p.settings.warm_start_tail) {
+    WarmStartTail(p, shift);
+  }
   // (1b) with the measured quaternions' signs aligned to the warm start (paper §IV-A).
   for (int b = 0; b <= R; ++b) {
     BodyState mb = m[Z(b)];

@@ -203,6 +203,53 @@ TEST(Mpc, NextProblemStartsFromTheShiftedPlan) {
   EXPECT_EQ(warm.x[0][1].p, x[1].p);
 }
 
+// The stage a one-interval shift fills by holding the old last one (k = N - 1): its feet in stance carry
+// the held stage's total foot force in equal shares and its swing feet none, so a foot that enters
+// stance at the new end of the horizon does not start at zero force (MpcSettings::warm_start_tail).
+// Off, the stage is held as it was. Checked over the steps of a trot where the contacts at N - 1 change.
+TEST(Mpc, TailStageOfTheShiftedPlanSpreadsTheHeldForceOverItsStanceFeet) {
+  for (const bool spread : {true, false}) {
+    Loop l = StandingTeam(2, Gait::Trot());
+    MpcSettings settings;
+    settings.warm_start_tail = spread;
+    Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}}, settings);
+    TeamState x = l.x;
+    Feet feet = l.feet;
+    MpcPlan prev = mpc.Step(0.0, x, feet);
+    const int N = static_cast<int>(prev.u.size());
+    const size_t last = static_cast<size_t>(N - 1);
+    int changed = 0;
+    for (int step = 1; step <= 12; ++step) {
+      Advance(l, prev, x, feet);
+      const MpcPlan& plan = mpc.Step(step * prev.dt, x, feet);
+      const OcpIterate& warm = mpc.warm_start();
+      for (size_t i = 0; i + 1 < x.size(); ++i) {
+        const ContactFlags& now = plan.contacts[last][i];
+        const ContactFlags& before = prev.contacts[last][i];
+        Vec3 held = Vec3::Zero();
+        int n_stance = 0;
+        for (size_t f = 0; f < kNumFeet; ++f) {
+          held += prev.u[last][i].f_W[f];
+          n_stance += now[f] ? 1 : 0;
+        }
+        if (now != before) ++changed;
+        for (size_t f = 0; f < kNumFeet; ++f) {
+          const Vec3& w = warm.u[last][i].f_W[f];
+          if (!spread) {
+            EXPECT_EQ(w, prev.u[last][i].f_W[f]) << "step " << step << " robot " << i << " foot " << f;
+          } else if (now[f]) {
+            EXPECT_LT((w - held / n_stance).norm(), 1e-9 * (1.0 + held.norm())) << "step " << step << " foot " << f;
+          } else {
+            EXPECT_EQ(w, Vec3::Zero()) << "step " << step << " robot " << i << " swing foot " << f;
+          }
+        }
+      }
+      prev = plan;
+    }
+    EXPECT_GT(changed, 0) << "the trot never changed the contacts at the end of the horizon";
+  }
+}
+
 // How many times each foot property below was checked.
 struct FootChecks {
   int touchdowns = 0, stance_pairs = 0, at_measurement = 0;

@@ -32,6 +32,10 @@ struct MpcSettings {
   /// Not (yet) exposed in scenario files.
   double reinit_position = 0.25;
   double reinit_angle = 0.8;
+  /// The stages a warm-start shift fills by holding the old last stage get their foot forces
+  /// redistributed over the feet in stance there (sum kept) and their landings at the reference
+  /// footholds (Mpc::Step). False: held as they are (before issue 10's actuator work).
+  bool warm_start_tail = true;
   std::string Validate() const;
 };
 
