@@ -180,8 +180,16 @@ TEST(Experiments, RampTheTeamCarriesThePayloadToTheTopPlateau) {
 }
 
 // 10 s at the commanded speed after the first second, mean speed error below 0.1 m/s, no failure.
-void ExpectCarriesAtTheCommandedSpeed(const std::string& name) {
-  const Scenario s = Shipped(name);
+// `actuator`: with mpc.constraints.actuator on (issue 10 item 3), which the checks below then hold to
+// the limits: every plan's leg and hand torques within the actuator tolerance (at most 1 % of the
+// plans over any tolerance), the plant's leg torques within the URDF efforts, each hand torque axis
+// within hand_torque_limit (|tau_h| <= sqrt(3) of it).
+void ExpectCarriesAtTheCommandedSpeed(const std::string& name, bool actuator = false) {
+  Scenario s = Shipped(name);
+  if (actuator) {
+    s.config.mpc.ocp.constraints.actuator = true;
+    s.name += " with the actuator limits";
+  }
   ASSERT_GE(s.config.duration - s.config.velocity_error_from, 10.0 - 1e-9);
   ASSERT_NEAR(s.config.velocity_error_from, 1.0, 1e-12);
   double speed = 0.0;
@@ -195,6 +203,17 @@ void ExpectCarriesAtTheCommandedSpeed(const std::string& name) {
   ExpectPlansWithinTolerance(sum, name);
   ExpectCutsWithinBudget(s, sum);
   ExpectJointTorquesReported(s, sum);
+  if (actuator) {
+    const double tolerance = s.config.mpc.sqp.tolerance[ConstraintKind::kActuator];
+    ASSERT_EQ(sum.hand_wrench_peak.size(), s.config.team.robots.size());
+    for (size_t i = 0; i < sum.hand_wrench_peak.size(); ++i) {
+      const double limit = s.config.team.robots[i].hand_torque_limit;
+      ASSERT_TRUE(std::isfinite(limit)) << name << ": the preset has a hand torque limit";
+      EXPECT_LE(sum.hand_wrench_peak[i].torque, std::sqrt(3.0) * (limit + tolerance)) << name << " robot " << i + 1;
+      std::printf("%s robot %zu: largest hand torque %.1f N m (box %.1f per axis)\n", s.name.c_str(), i + 1,
+                  sum.hand_wrench_peak[i].torque, limit);
+    }
+  }
   for (int c = 0; c < kNumFailureChecks; ++c) {
     EXPECT_EQ(sum.failure_counts[static_cast<size_t>(c)], 0) << ToString(static_cast<FailureCheck>(c));
   }
@@ -207,6 +226,16 @@ TEST(Experiments, CrawlCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommanded
 TEST(Experiments, PronkCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("pronk"); }
 TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team3"); }
 TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team4"); }
+// The walking gaits that hold the actuator limits (issue 10 item 3; the others do not yet: README).
+TEST(Experiments, TrotCarriesAtTheCommandedSpeedWithinTheActuatorLimits) {
+  ExpectCarriesAtTheCommandedSpeed("trot", true);
+}
+TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeedWithinTheActuatorLimits) {
+  ExpectCarriesAtTheCommandedSpeed("team3", true);
+}
+TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeedWithinTheActuatorLimits) {
+  ExpectCarriesAtTheCommandedSpeed("team4", true);
+}
 
 }  // namespace
 }  // namespace caravan
