@@ -15,6 +15,7 @@ namespace caravan {
 /// (in cycles). Leg f touches down at phases n + phase_offset[f] and lifts off at phases
 /// n + phase_offset[f] + duty_factor, n integer; with duty_factor = 1 it never lifts off.
 struct Gait {
+  /// The gait's name ("trot", ...; free text for a custom gait), shown in logs and run folders.
   std::string name = "stand";
   double period = 0.5;                            ///< [s]
   double duty_factor = 1.0;                       ///< stance fraction of each leg, in (0, 1]
@@ -27,18 +28,25 @@ struct Gait {
   /// Phase within [0, 1) of the stance (or swing) interval that `foot` is in at `phase`: 0 at
   /// touchdown (liftoff), rising linearly towards 1. 0 when `foot` is not in stance (swing).
   double StanceProgress(int foot, double phase) const;
+  /// Swing progress of `foot` at `phase`: 0 at liftoff, rising linearly towards 1 at touchdown; 0 in stance.
   double SwingProgress(int foot, double phase) const;
 
+  /// Every foot in stance at every phase (duty factor 1).
   static Gait Stand();
+  /// Diagonal pairs (LF+RH, RF+LH) half a cycle apart; `period` [s], `duty` in (0, 1].
   static Gait Trot(double period = 0.5, double duty = 0.6);
+  /// Lateral pairs (LF+LH, RF+RH) half a cycle apart; `period` [s], `duty` in (0, 1].
   static Gait Pace(double period = 0.5, double duty = 0.6);
+  /// Front pair and hind pair half a cycle apart; `period` [s], `duty` in (0, 1].
   static Gait Bound(double period = 0.4, double duty = 0.5);
   /// One leg at a time in the order LH, LF, RH, RF at quarter-cycle offsets; duty >= 0.75 keeps
   /// at least three legs in stance at every phase.
   static Gait Crawl(double period = 1.2, double duty = 0.8);
+  /// All four feet together (a hop); `period` [s], `duty` in (0, 1].
   static Gait Pronk(double period = 0.4, double duty = 0.5);
   /// "stand", "trot", "pace", "bound", "crawl" (or "walk"), "pronk"; nullopt otherwise.
   static std::optional<Gait> FromName(const std::string& name);
+  /// The names FromName accepts, in a fixed order.
   static std::vector<std::string> BuiltinNames();
 };
 
@@ -61,6 +69,7 @@ enum class GaitPhase { kContinuous, kRestart };
 struct GaitSegment {
   double start_time = 0.0;   ///< [s]
   double start_phase = 0.0;  ///< phase at start_time [cycles], including the schedule's phase_shift
+  /// The gait in force from start_time until the next segment's start.
   Gait gait;
 };
 
@@ -103,25 +112,32 @@ class GaitSchedule {
   /// nothing. Throws std::invalid_argument if `time` is NaN.
   void DropSegmentsBefore(double time);
 
+  /// The gait in force at `time` [s] (the segment rule above).
   const Gait& GaitAt(double time) const;
   /// start_phase + (time - start_time) / period of the segment in force at `time` [cycles].
   double PhaseAt(double time) const;
+  /// Stance flags LF RF LH RH at `time` [s] (right-continuous, see above).
   ContactFlags ContactsAt(double time) const;
   /// s_{k,f} for k = 0..num_samples-1 at times t0 + k * dt, written to out[0..num_samples-1]. `out`
   /// is resized only if too small (then it allocates); entries past num_samples are left alone.
   void Sample(double t0, double dt, int num_samples, std::vector<ContactFlags>& out) const;
   /// The next time after `time` at which `foot` lifts off (touches down); +inf if never (stand).
   double NextLiftoff(int foot, double time) const;
+  /// The next time after `time` at which `foot` touches down [s]; +inf if never.
   double NextTouchdown(int foot, double time) const;
   /// The last time at or before `time` at which `foot` lifted off (touched down); -inf if none.
   double LastLiftoff(int foot, double time) const;
+  /// The last time at or before `time` at which `foot` touched down [s]; -inf if none.
   double LastTouchdown(int foot, double time) const;
 
   /// Stance (swing) progress of `foot` at `time`, see Gait::StanceProgress.
   double StanceProgressAt(int foot, double time) const;
+  /// Swing progress of `foot` at `time`, see Gait::SwingProgress.
   double SwingProgressAt(int foot, double time) const;
 
+  /// The segments kept, sorted by start time (DropSegmentsBefore removes old ones).
   const std::vector<GaitSegment>& segments() const { return segments_; }
+  /// The phase of the first segment at time 0 and of every kRestart change [cycles].
   double phase_shift() const { return phase_shift_; }
 
  private:

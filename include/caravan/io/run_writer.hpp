@@ -13,15 +13,16 @@
 
 namespace caravan {
 
-/// Column names of trajectory.csv for a configuration, in order: `t`; payload.{p,q,v,w}.*;
-/// payload.ref.p.{x,y,z}, payload.ref.yaw; per robot<i>: robot<i>.{p,q,v,w}.*, per foot
-/// robot<i>.<foot>.contact, .p.*, .f.*; robot<i>.hand.f.*, .hand.tau.*; then <body>.disturbance.f.*,
-/// .tau.* for every body under a scripted disturbance. Positions and forces in the world frame, w in
+/// Column names of trajectory.csv for a configuration, in order: `t`; `payload.{p,q,v,w}.*`;
+/// `payload.ref.p.{x,y,z}`, `payload.ref.yaw`; per robot i: `robot<i>.{p,q,v,w}.*`, per foot
+/// `robot<i>.<foot>.contact`, `.p.*`, `.f.*`; `robot<i>.hand.f.*`, `.hand.tau.*`; then
+/// `<body>.disturbance.f.*`,
+/// `.tau.*` for every body under a scripted disturbance. Positions and forces in the world frame, w in
 /// the body frame, q as w, x, y, z; hand wrench acting on the robot.
 std::vector<std::string> TrajectoryColumns(const SimulationConfig& config);
-/// Column names of mpc.csv: t, status, iterations, cost, merit, step_norm, alpha, viol.<kind> per
-/// ConstraintKind, time.{derivatives,qp,line_search,total,wall}_ms, used_previous_plan, then per robot
-/// and foot robot<i>.<foot>.foothold.{t,x,y,z} (nan when no touchdown lies in the horizon); then the
+/// Column names of mpc.csv: t, status, iterations, cost, merit, step_norm, alpha, `viol.<kind>` per
+/// ConstraintKind, `time.{derivatives,qp,line_search,total,wall}_ms`, used_previous_plan, then per robot
+/// and foot `robot<i>.<foot>.foothold.{t,x,y,z}` (nan when no touchdown lies in the horizon); then the
 /// constraint kinds added since the first release (viol.actuator), extra_iterations and over_tolerance
 /// (the first kind over its tolerance, empty when none).
 std::vector<std::string> MpcColumns(const SimulationConfig& config);
@@ -42,7 +43,9 @@ const std::vector<std::string>& RunFileNames();
 /// error) in trajectory.csv and mpc.csv, and the first write error ("" when none).
 struct RunFiles {
   long trajectory_rows = -1;  ///< -1: not stated
+  /// Rows of mpc.csv known to be on disk; -1: not stated.
   long mpc_rows = -1;
+  /// The first write error's message, "" when none.
   std::string io_error;
 };
 
@@ -79,16 +82,20 @@ class RunWriter : public RunObserver {
   RunWriter(const RunWriter&) = delete;
   RunWriter& operator=(const RunWriter&) = delete;
 
+  /// Formats one mpc.csv row (no allocation).
   void OnMpcStep(const MpcStepView& view) override;
+  /// Formats one trajectory.csv row (no allocation) and flushes every flush_every rows.
   void OnPlantStep(const PlantStepView& view) override;
 
   bool StopRequested() override { return failed(); }
 
+  /// Flushes both CSVs now (a failure is kept as for a row).
   void Flush();
   /// Flushes, syncs and closes the CSVs and replaces summary.json (atomically) by the final one,
   /// which states the rows on disk and, after a write error, outcome "io_error". Throws
   /// RunWriteError when summary.json itself cannot be written.
   void Finish(const RunSummary& summary);
+  /// The run folder written into.
   const std::string& run_dir() const { return run_dir_; }
 
   /// A write the run makes beside these files failed (`caravan run --export-qp`), with `message` in the
@@ -99,9 +106,11 @@ class RunWriter : public RunObserver {
   /// True after a write to trajectory.csv or mpc.csv (or one reported) failed; error() is its one-line
   /// message.
   bool failed() const { return !error_.empty(); }
+  /// The first write error, "cannot write PATH: STRERROR"; "" when none.
   const std::string& error() const { return error_; }
   /// Rows known to be on disk: flushed without an error.
   long trajectory_rows() const { return trajectory_flushed_; }
+  /// Rows of mpc.csv known to be on disk.
   long mpc_rows() const { return mpc_flushed_; }
 
  private:

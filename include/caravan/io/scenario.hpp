@@ -18,10 +18,14 @@ namespace caravan {
 /// A scenario file that cannot be used; what() is "<file>:<line>:<column>: <key>: <problem>".
 class ScenarioError : public std::runtime_error {
  public:
+  /// `line`, `column`: 1-based, 0 when unknown; `key`: the dotted key ("mpc.ocp.horizon"), "" for the file as
+  /// a whole.
   ScenarioError(std::string file, int line, int column, std::string key, const std::string& problem);
+  /// The file (or `source` of LoadScenarioText).
   const std::string& file() const { return file_; }
   int line() const { return line_; }      ///< 1-based; 0 when unknown
   int column() const { return column_; }  ///< 1-based; 0 when unknown
+  /// The dotted key the problem is with ("" for the file as a whole).
   const std::string& key() const { return key_; }
 
  private:
@@ -31,8 +35,10 @@ class ScenarioError : public std::runtime_error {
   std::string key_;
 };
 
+/// A loaded scenario: its name and text fields and the fully resolved configuration.
 struct Scenario {
   std::string name;                  ///< from `name`, else the file's stem
+  /// From `description` ("" when none).
   std::string description;
   std::string source;                ///< the file it came from ("<built-in default>" for the default)
   SimulationConfig config;           ///< fully resolved

@@ -22,22 +22,33 @@ namespace caravan {
 
 /// A parameter's range [lo, hi]; lo == hi: fixed.
 struct SweepRange {
+  /// Lower end.
   double lo = 0.0;
+  /// Upper end (>= lo).
   double hi = 0.0;
+  /// True when lo == hi.
   bool Fixed() const { return lo == hi; }
 };
 
 /// The command line's text per parameter, "" for the default. A range is "LO:HI", a fixed value "V";
-/// push_body is a comma-separated list of payload | robot<i>.
+/// push_body is a comma-separated list of `payload` | `robot<i>`.
 struct SweepArgs {
+  /// --trials: how many trials.
   long trials = 64;
+  /// --seed.
   std::uint64_t seed = 1;
+  ///@{
+  /// --push-magnitude [N], --push-direction [deg], --push-start [s], --push-duration [s], --push-body,
+  /// --mass-error, --friction, as typed ("" for the default).
   std::string push_magnitude, push_direction, push_start, push_duration, push_body, mass_error, friction;
+  ///@}
 };
 
 /// The resolved ranges of a sweep.
 struct SweepSpec {
+  /// Number of trials.
   long trials = 0;
+  /// The sweep's seed.
   std::uint64_t seed = 0;
   SweepRange push_magnitude;             ///< [N]
   SweepRange push_direction;             ///< [deg], 0 = +x, 90 = +y, in the horizontal plane
@@ -52,11 +63,19 @@ struct SweepSpec {
 
 /// One trial's parameters.
 struct SweepTrial {
+  /// 0-based trial number (the NNNN of trials/NNNN).
   long index = 0;
   std::uint64_t seed = 0;  ///< the generator's seed, from (sweep seed, index)
+  /// The body name ("payload", "robot1", ...) of the pushed body (BodyName).
   std::string push_body;
+  ///@{
+  /// The push: magnitude [N], horizontal direction [deg] (0 = +x, 90 = +y), start [s], duration [s].
   double push_magnitude = 0.0, push_direction = 0.0, push_start = 0.0, push_duration = 0.0;
+  ///@}
+  ///@{
+  /// The plant's payload mass error (plant mass / controller's - 1) and friction coefficient mu.
   double mass_error = 0.0, friction = 0.0;
+  ///@}
 };
 
 /// The ranges of `args` for `scenario`, defaults filled in from it: push magnitude 0:400 N, direction
@@ -96,21 +115,34 @@ long RunSweepTasks(const std::string& dir, int jobs, const volatile std::sig_ato
 
 /// One row of trials.csv.
 struct SweepResult {
+  /// The trial's parameters.
   SweepTrial trial;
   /// completed | failed | interrupted | io_error (the run's summary.json), not_run (no summary.json),
   /// unfinished (summary.json still says running: killed), bad_summary (not readable).
   std::string outcome;
+  ///@{
+  /// The fatal check (FailureCheck's ToString) and the body it fired on (BodyName); "" without a failure.
   std::string failure_check, failure_body;
+  ///@}
   double failure_time = 0.0;  ///< NaN without a failure
+  ///@{
+  /// The run's summary.json: simulated time [s], payload max displacement [m], position error max and rms
+  /// [m], yaw error max [rad], mean velocity error [m/s].
   double simulated_time = 0.0, payload_max_displacement = 0.0, position_error_max = 0.0, position_error_rms = 0.0,
          yaw_error_max = 0.0, velocity_error_mean = 0.0;
+  ///@}
+  /// True when the run finished (completed or failed), i.e. it counts for survival.
   bool Finished() const { return outcome == "completed" || outcome == "failed"; }
+  /// True when the run completed (no fatal failure).
   bool Survived() const { return outcome == "completed"; }
 };
 
+/// What CollectSweep reads: the ranges, the scenario's name and one row per trial.
 struct SweepTable {
+  /// The sweep's ranges and seed (from sweep.json).
   SweepSpec spec;
   std::string scenario;  ///< the scenario's name
+  /// One per trial, in index order.
   std::vector<SweepResult> rows;
 };
 
@@ -126,9 +158,15 @@ std::string SweepTableCsv(const SweepTable& table);
 
 /// Survival of the finished trials whose value lies in [lo, hi) (the last bin includes hi).
 struct SurvivalBin {
+  ///@{
+  /// The bin's value range [lo, hi) (the last bin includes hi), in the parameter's units.
   double lo = 0.0, hi = 0.0;
+  ///@}
   std::string label;  ///< "lo-hi", or the category
+  ///@{
+  /// Finished trials in the bin, and those that survived.
   long trials = 0, survived = 0;
+  ///@}
 };
 /// `bins` equal bins over [lo, hi] of the finished rows' `value`.
 std::vector<SurvivalBin> SurvivalByValue(const std::vector<double>& value, const std::vector<bool>& survived,

@@ -32,12 +32,14 @@ Vec3 LegForward(const LegGeometry& leg, const Vec3& q);
 /// dp/dq of LegForward (3 x 3; column j is the foot's velocity per unit rate of joint j).
 Mat3 LegJacobian(const LegGeometry& leg, const Vec3& q);
 
+/// Outcome of LegInverse (and StanceLegTorques): a status, never an exception.
 enum class LegIkStatus {
   kOk,
   kTooFar,       ///< the foot is beyond l1 + l2 from the thigh joint's circle
   kTooClose,     ///< the foot is within |l1 - l2| of the thigh joint, or within d of the x axis
   kNonFinite,    ///< the target has a NaN or an infinity
 };
+/// "ok", "too far", "too close", "non-finite".
 const char* ToString(LegIkStatus status);
 
 /// The joint angles that put the foot at p_H (relative to the hip joint, body axes), on the branch

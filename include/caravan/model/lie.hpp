@@ -10,9 +10,13 @@
 
 namespace caravan {
 
+/// A 3-vector: a position [m], velocity [m/s], force [N], ...; the frame is in the name (_W world, _B body).
 using Vec3 = Eigen::Vector3d;
+/// A 4-vector: quaternion coefficients in the order (w, x, y, z) (QuatToWxyz).
 using Vec4 = Eigen::Vector4d;
+/// A 3 x 3 matrix: a rotation R_WB (body to world) or an inertia [kg m^2].
 using Mat3 = Eigen::Matrix3d;
+/// A quaternion; unit for orientations, q_WB rotating body-frame vectors into the world frame.
 using Quat = Eigen::Quaterniond;
 
 /// Cross-product matrix: Skew(a) * b == a.cross(b).
@@ -70,6 +74,7 @@ inline Vec3 BoxMinus(const Quat& b, const Quat& a) { return QuatLog(a.conjugate(
 
 /// Coefficients in the order the state vector and the logs use: (w, x, y, z).
 inline Vec4 QuatToWxyz(const Quat& q) { return Vec4(q.w(), q.x(), q.y(), q.z()); }
+/// The quaternion with coefficients c = (w, x, y, z); not normalized.
 inline Quat WxyzToQuat(const Eigen::Ref<const Vec4>& c) { return Quat(c[0], c[1], c[2], c[3]); }
 
 /// d(q * Exp(delta))/d delta at delta = 0, as a 4x3 matrix over the (w, x, y, z) coefficients.

@@ -14,6 +14,7 @@ namespace caravan {
 
 /// Every link of a URDF tree lumped into one rigid body at a given joint configuration.
 struct UrdfBody {
+  /// The URDF's robot name (its `robot` element's `name` attribute).
   std::string robot_name;
   std::string root_link;                           ///< the one link that is no joint's child; its frame is R
   double total_mass = 0.0;                         ///< [kg]
@@ -25,7 +26,7 @@ struct UrdfBody {
   std::map<std::string, Vec3> box_size;            ///< links whose first collision is a box [m]
 };
 
-/// Reads a URDF with tinyxml2 and lumps every link's <inertial> at the given joint positions
+/// Reads a URDF with tinyxml2 and lumps every link's `<inertial>` at the given joint positions
 /// (revolute/continuous: angle [rad] about the joint axis; prismatic: displacement [m]; fixed
 /// joints are rigid; joints not listed are at zero). Composite inertia by rotating each link's
 /// inertia into R and the parallel-axis theorem. nullopt and a message in `error` when the file
@@ -36,6 +37,7 @@ std::optional<UrdfBody> LumpUrdf(const std::string& path,
 
 /// Mass properties of a URDF's links lumped into one body at a given joint configuration.
 struct UrdfLumped {
+  /// The URDF's robot name (its `robot` element's `name` attribute).
   std::string robot_name;
   double total_mass = 0.0;      ///< [kg]
   Vec3 com_T = Vec3::Zero();    ///< CoM in the trunk frame T (the hip joints' parent link) [m]
@@ -69,7 +71,7 @@ std::string DataDirectory();
 /// a quadruped with a Z1 arm).
 std::vector<std::string> RobotPresetNames();
 
-/// Loads a preset by name (case-insensitive): reads presets/<name>.yaml and the URDFs it names,
+/// Loads a preset by name (case-insensitive): reads `presets/<name>.yaml` and the URDFs it names,
 /// lumps quadruped and arm at their nominal poses, applies the file's overrides and validates the
 /// result (positive mass, positive definite inertia, nominal feet within leg_reach of the hips,
 /// hand within arm_reach of the shoulder). Positions are relative to the lumped CoM, trunk axes.
@@ -86,7 +88,10 @@ struct RobotPresetDetails {
   double arm_stretched_length = 0.0;                ///< shoulder to hand point with the arm straight [m]
   // What the full-body plant needs to rebuild the articulated robot (sim/mujoco_model.hpp).
   std::string urdf;                                 ///< the quadruped's URDF (resolved path)
+  ///@{
+  /// Nominal leg angles (hip abduction, hip flexion, knee) of every leg at the stance [rad].
   double stance_hip = 0.0, stance_thigh = 0.0, stance_calf = 0.0;  ///< nominal leg angles [rad]
+  ///@}
   std::string arm_urdf;                             ///< the arm's URDF (resolved path)
   Eigen::Isometry3d arm_mount = Eigen::Isometry3d::Identity();  ///< arm root frame in the trunk frame
   std::map<std::string, double> arm_joints;         ///< nominal arm angles [rad]

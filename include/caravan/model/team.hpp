@@ -12,7 +12,9 @@ namespace caravan {
 
 /// Feet in the paper's order (footnote 1).
 inline constexpr int kNumFeet = 4;
+/// A foot's index 0..3 as a type; arrays over feet use the same order.
 enum class Foot : int { kLF = 0, kRF = 1, kLH = 2, kRH = 3 };
+/// "LF", "RF", "LH", "RH": left front, right front, left hind, right hind (indexed by Foot).
 inline constexpr std::array<const char*, kNumFeet> kFootNames = {"LF", "RF", "LH", "RH"};
 
 /// Eigen vectors are not zeroed by default construction; arrays of them start from this.
@@ -32,19 +34,21 @@ struct ArmJointLimit {
 
 /// One one-armed quadruped, lumped into a single rigid body (Assumptions 1 and 2).
 struct RobotDescription {
+  /// A label for messages, logs and the run folder (the preset's name for presets).
   std::string name = "robot";
   double mass = 25.2;                               ///< m^i [kg]
   Mat3 inertia = Vec3(0.4, 1.0, 1.0).asDiagonal();  ///< I^i, body frame, about the CoM [kg m^2]
   std::array<Vec3, kNumFeet> hip_B = ZeroVec3s();   ///< r_j,f: hips relative to the CoM, body frame [m]
   double leg_reach = 0.4;                           ///< l_f: hip-to-foot limit of (8a) [m]
-  Vec3 shoulder_B = Vec3(0.2, 0.0, 0.1);            ///< r_j,h: arm base relative to the CoM, body frame
+  Vec3 shoulder_B = Vec3(0.2, 0.0, 0.1);            ///< r_j,h: arm base relative to the CoM, body frame [m]
   double arm_reach = 0.4;                           ///< l_h: shoulder-to-hand limit of (8b) [m]
-  Vec3 hand_offset_B = Vec3(0.25, 0.0, 0.35);       ///< r^_h: default hand position, body frame
+  Vec3 hand_offset_B = Vec3(0.25, 0.0, 0.35);       ///< r^_h: default hand position, body frame [m]
   double nominal_height = 0.42;                     ///< CoM height over flat ground at nominal stance [m]
   /// Actuator limits (ConstraintSwitches::actuator) [N m]; infinity: none. Presets take them from
   /// their URDFs' efforts. leg_torque_limit: the leg joints (hip abduction, hip flexion, knee), the
   /// same on every leg; hand_torque_limit: each axis of the hand torque.
   Vec3 leg_torque_limit = Vec3::Constant(std::numeric_limits<double>::infinity());
+  /// Limit on each axis of the hand torque tau_h [N m]; infinity: none.
   double hand_torque_limit = std::numeric_limits<double>::infinity();
   /// The arm's joints from its base to the hand at the nominal pose (presets: from the arm URDF);
   /// empty: no arm-joint limit, only the box hand_torque_limit.
@@ -62,6 +66,8 @@ struct HandAttachment {
   Quat q_B0 = Quat::Identity();  ///< orientation in B0; the robot's reference orientation is q0* q_B0
 };
 
+/// The payload, body 0: a rigid body that moves only through the hands' wrenches (3a), (3b). Its frame B0 has
+/// its origin O at the CoM the model assumes (Mpc::SetPayload moves it).
 struct PayloadDescription {
   double mass = 16.0;                                ///< m^0 [kg]
   Mat3 inertia = Vec3(1.6, 24.0, 1.6).asDiagonal();  ///< I^0, body frame [kg m^2] (Table I)
@@ -69,7 +75,10 @@ struct PayloadDescription {
   std::vector<HandAttachment> handles;               ///< one per robot, in robot order
 };
 
+/// The whole team: one payload and R >= 1 robots; what the controller (and, with a ModelMismatch, the plant)
+/// takes for true.
 struct TeamDescription {
+  /// Body 0.
   PayloadDescription payload;
   std::vector<RobotDescription> robots;  ///< robots 1..R are robots[0..R-1]
   Vec3 gravity = Vec3(0.0, 0.0, -9.81);  ///< g [m/s^2], world frame
@@ -79,6 +88,7 @@ struct TeamDescription {
   /// DiscreteStep adds them; ContinuousDynamics' callers pass their own extra wrenches.
   std::vector<Vec3> external_force_W;
 
+  /// R, the number of robots.
   int num_robots() const { return static_cast<int>(robots.size()); }
 };
 
@@ -127,14 +137,19 @@ using TeamContacts = std::vector<ContactFlags>;
 /// Sizes of the tangent-space layout used by Jacobians and the QP.
 inline constexpr int kBodyTangentDim = 12;  ///< [dp, dtheta (body frame), dpdot, dOmega]
 inline constexpr int kRobotInputDim = 30;   ///< per foot [f, r] x 4, then f_h, tau_h
+/// Index of foot `foot`'s ground reaction force f_f (3 entries, world [N]) in a robot's 30 inputs u^i.
 inline constexpr int InputForceIndex(int foot) { return 6 * foot; }
+/// Index of foot `foot`'s position r_f relative to the CoM (3 entries, world [m]) in a robot's 30 inputs u^i.
 inline constexpr int InputFootIndex(int foot) { return 6 * foot + 3; }
+/// Index of the hand force f_h (3 entries, world [N], on the robot) in a robot's 30 inputs u^i.
 inline constexpr int kInputHandForceIndex = 24;
+/// Index of the hand torque tau_h (3 entries, world [N m], on the robot) in a robot's 30 inputs u^i.
 inline constexpr int kInputHandTorqueIndex = 27;
 
 /// Team state and input with every body at rest in a nominal standing pose: the payload at
 /// `p0_W`, each robot placed so that its hand sits on its handle with its default offset, feet
 /// under the hips at the ground height `ground_z`, and the hands carrying the payload's weight.
+/// `p0_W` world [m], `ground_z` [m]; `x` is resized to R+1 bodies, `u` to R robots (allocates).
 void NominalStandingState(const TeamDescription& team, const Vec3& p0_W, double ground_z, TeamState& x,
                           TeamInput& u);
 

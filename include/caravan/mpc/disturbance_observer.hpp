@@ -21,15 +21,17 @@
 
 namespace caravan {
 
+/// Options of DisturbanceObserver (scenario keys `mpc.disturbance_observer.*`).
 struct DisturbanceObserverSettings {
   bool enabled = false;         ///< the closed loop estimates and feeds Mpc::SetExternalForces
   double time_constant = 0.05;  ///< tau of the residual's low-pass [s]
   double max_force = 2.0;       ///< bound on each estimate, fraction of the body's model weight m_b |g|
   bool payload = true;          ///< estimate the payload's too (false: it stays zero)
-  /// Empty when valid, else a message naming the key (mpc.disturbance_observer.<key>).
+  /// Empty when valid, else a message naming the key (`mpc.disturbance_observer.<key>`).
   std::string Validate() const;
 };
 
+/// The external-force estimator described at the top of this file.
 class DisturbanceObserver {
  public:
   /// `team`: the controller's model (masses, gravity); `h` the sample period [s]. Throws
@@ -50,6 +52,7 @@ class DisturbanceObserver {
 
   /// R+1 forces, world frame [N]: [0] the payload, [i] robot i.
   const std::vector<Vec3>& estimate() const { return estimate_; }
+  /// The settings it was built with.
   const DisturbanceObserverSettings& settings() const { return settings_; }
 
  private:

@@ -17,8 +17,12 @@
 
 namespace caravan {
 
+/// Everything the controller is configured with: the problem (Table I defaults), the solver, and the
+/// re-initialization thresholds.
 struct MpcSettings {
+  /// The optimal-control problem: horizon N, interval dt, weights, penalties, constraint switches.
   OcpSettings ocp;
+  /// The SQP: iterations per step, tolerances, QP back-end.
   SqpSettings sqp;
   /// Re-initialization (see Mpc::Step): the warm start is replaced by a cold start from the
   /// measurement when, for some body (payload or robot), the measured position is more than
@@ -31,37 +35,52 @@ struct MpcSettings {
   /// the metre-sized jumps (estimator resets, relocalization) that the warm start cannot absorb.
   /// Not (yet) exposed in scenario files.
   double reinit_position = 0.25;
+  /// See reinit_position [rad].
   double reinit_angle = 0.8;
+  /// Empty when valid, else a message naming the field (the ocp's and sqp's included).
   std::string Validate() const;
 };
 
 /// Where a foot will next touch down in the current plan.
 struct PlannedFoothold {
   bool valid = false;  ///< false when no touchdown falls inside the horizon
+  /// Absolute time of the touchdown [s] (a stage time t0 + k dt of the plan); NaN when not valid.
   double time = std::numeric_limits<double>::quiet_NaN();
+  /// Where the foot lands, world [m], on the terrain; NaN when not valid and the foot is in stance at the
+  /// horizon's end (a foot still in swing there has its planned landing point here, with valid false).
   Vec3 p_W = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 
 /// The plan over the horizon: stages k = 0..N at times t0 + k dt.
 struct MpcPlan {
+  /// Time of stage 0: the `time` of the Step() that made the plan [s].
   double t0 = 0.0;
+  /// Shooting interval (OcpSettings::dt) [s].
   double dt = 0.0;
-  std::vector<TeamState> x;     ///< [k <= N]
-  std::vector<TeamInput> u;     ///< [k < N]; r_W is the paper's r_f (foot minus CoM, world)
-  std::vector<TeamContacts> contacts;                       ///< [k <= N] s_{k,f}^i
+  std::vector<TeamState> x;     ///< [k <= N][body]: 0 the payload (its CoM), i robot i; x[0] the measurement
+  std::vector<TeamInput> u;     ///< [k < N][robot-1]; r_W is the paper's r_f (foot minus CoM, world)
+  std::vector<TeamContacts> contacts;                       ///< [k <= N][robot-1][foot] s_{k,f}^i
   std::vector<std::vector<std::array<Vec3, kNumFeet>>> feet_W;  ///< [k][robot-1][foot] stance foothold (or next)
   std::vector<std::array<PlannedFoothold, kNumFeet>> next_touchdown;  ///< [robot-1][foot]
-  std::vector<BodyState> payload_reference;                 ///< [k <= N] x^0*
-  /// Input of the plan at `time` (zero-order hold on the shooting grid, clamped to the horizon).
+  std::vector<BodyState> payload_reference;                 ///< [k <= N] x^0* (14), the payload CoM's
+  /// Input of the plan at `time` [s, absolute] (zero-order hold on the shooting grid: u[k] with
+  /// k = floor((time - t0) / dt), clamped to 0..N-1). [robot-1], as u.
   const TeamInput& InputAt(double time) const;
 };
 
+/// How the last Mpc::Step went: status, iterations, cost, plan quality, timings.
 struct MpcStats {
+  /// Success or failure of the step (Succeeded() tells which); kInvalidTime / kInvalidInput for a rejected
+  /// call.
   SqpStatus status = SqpStatus::kMaxIterations;
+  /// SQP iterations run (extra ones included).
   int iterations = 0;
-  double cost = 0.0;            ///< cost incl. penalties at the returned plan
+  double cost = 0.0;            ///< cost (12), (13) incl. the penalties (15) at the returned plan
+  /// Merit function (cost + penalties + nu x l1 norm of the defects) at the returned plan.
   double merit = 0.0;
+  /// Largest entry of the last QP step (tangent units: m, rad, m/s, rad/s, N, N m mixed).
   double step_norm = 0.0;
+  /// Step length of the last line search (1: the full step).
   double line_search_alpha = 1.0;
   /// Largest violation per ConstraintKind of the returned plan, in the kind's units ([m], [N], [N m]).
   std::array<double, kNumConstraintKinds> max_violation{};
@@ -70,9 +89,13 @@ struct MpcStats {
   ConstraintKind over_tolerance = ConstraintKind::kCount;
   int extra_iterations = 0;  ///< accepted SQP steps beyond the budget, taken because the plan was over tolerance
   int refinements = 0;       ///< QP re-solves with a predicted active set (SqpSettings::active_set_refinements)
+  /// Wall time of the linearizations (derivatives, cost blocks) [ms].
   double time_derivatives_ms = 0.0;
+  /// Wall time of the QP solves [ms].
   double time_qp_ms = 0.0;
+  /// Wall time of the line searches [ms].
   double time_line_search_ms = 0.0;
+  /// Wall time of the whole Step() [ms].
   double time_total_ms = 0.0;
   bool used_previous_plan = false;  ///< true when the step failed and the shifted plan was returned,
                                     ///< or Step rejected its arguments and returned the previous plan
@@ -84,14 +107,20 @@ struct MpcStats {
   /// Largest distance over the bodies between the measurement and the warm start's prediction of
   /// it, in position [m] and orientation [rad] (0 on cold starts: nothing was predicted).
   double prediction_error_position = 0.0;
+  /// See prediction_error_position [rad].
   double prediction_error_angle = 0.0;
 };
 
 class MpcProblem;  // the multiple-shooting problem and SQP workspace (ocp/, sqp/)
 
+/// The centralized controller of the team (see the top of this file). Construct it once, then call Step() at
+/// the control rate with the measured state; steer it with the Set*/ChangeGait calls between steps.
 class Mpc {
  public:
-  /// `gaits[i-1]` is robot i's schedule. Throws std::invalid_argument on an invalid team or settings.
+  /// `gaits[i-1]` is robot i's schedule (R of them), `commands` the payload's velocity commands over
+  /// absolute time (empty: stand still), `settings` Table I by default. Throws std::invalid_argument
+  /// with a message naming the problem on an invalid team (ValidateTeam), invalid settings
+  /// (MpcSettings::Validate) or a gait count other than R. Allocates everything Step() needs.
   Mpc(TeamDescription team, Terrain terrain, std::vector<GaitSchedule> gaits, CommandSchedule commands,
       MpcSettings settings = {});
   ~Mpc();
@@ -158,6 +187,7 @@ class Mpc {
   /// Throws std::invalid_argument naming the problem when the mass is not positive and finite, or c
   /// is not finite or farther than kMaxPayloadComOffset x the payload's largest extent from O.
   void SetPayload(double mass, const Vec3& com_B);
+  /// Bound on |c| in SetPayload, as a fraction of the payload's largest extent (PayloadDescription::size).
   static constexpr double kMaxPayloadComOffset = 0.5;
   /// Known external forces on each body's CoM from the next Step() on (world frame [N]; R+1 entries,
   /// [0] the payload, [i] robot i), held constant over the horizon: e.g. a DisturbanceObserver's
@@ -170,14 +200,20 @@ class Mpc {
   const std::vector<Vec3>& external_forces() const;
   /// The payload mass [kg] and CoM offset c [m] the model uses (after the last Step).
   double payload_mass() const;
+  /// The payload CoM offset c in B0 the model uses [m] (zero unless SetPayload moved it).
   const Vec3& payload_com() const;
   /// Robot `robot`'s (1..R) gait schedule as the controller uses it.
   const GaitSchedule& gait(int robot) const;
 
+  /// How the last Step() went.
   const MpcStats& stats() const { return stats_; }
+  /// The plan the last Step() returned (stages sized at construction).
   const MpcPlan& plan() const { return plan_; }
+  /// The team the controller models (with SetPayload's and SetExternalForces' changes).
   const TeamDescription& team() const;
+  /// The terrain in use (after the last Step: a SetTerrain takes effect there).
   const Terrain& terrain() const;
+  /// The settings it was built with.
   const MpcSettings& settings() const;
   /// Writes the QP of the next SQP iteration (at the current iterate) as Matrix Market files.
   std::string ExportCurrentQp(const std::string& prefix) const;

@@ -30,6 +30,7 @@
 
 namespace caravan {
 
+/// Options of PayloadEstimator (scenario keys `mpc.payload_estimation.*`).
 struct PayloadEstimatorSettings {
   bool enabled = false;          ///< the closed loop estimates and feeds Mpc::SetPayload
   double time_constant = 2.0;    ///< T of the forgetting factor lambda = exp(-h / T) [s]
@@ -41,7 +42,7 @@ struct PayloadEstimatorSettings {
   double prior_weight = 1e-3;
   /// Angular acceleration at which a sample's torque equation counts half [rad/s^2].
   double still_angular_acceleration = 0.5;
-  /// Empty when valid, else a message naming the key (mpc.payload_estimation.<key>).
+  /// Empty when valid, else a message naming the key (`mpc.payload_estimation.<key>`).
   std::string Validate() const;
 };
 
@@ -55,9 +56,11 @@ struct PayloadEstimate {
   /// Share of the information on m, and on each axis of c, that came from the data rather than the
   /// prior, in [0, 1]: near 1 once observed; the axis of c along gravity stays near 0 while level.
   double mass_observed = 0.0;
+  /// See mass_observed: per axis of c, B0 axes.
   Vec3 com_observed = Vec3::Zero();
 };
 
+/// The payload mass and CoM estimator described at the top of this file.
 class PayloadEstimator {
  public:
   /// `nominal`: the controller's payload (mass, inertia, handles p_B0 from O, one per robot);
@@ -71,7 +74,9 @@ class PayloadEstimator {
   /// robot, at the handle; the payload receives -f_h, -tau_h). Non-finite samples are skipped.
   void Update(const BodyState& payload_O, const TeamInput& hands);
 
+  /// The current estimate (the prior before the first Update).
   const PayloadEstimate& estimate() const { return estimate_; }
+  /// The settings it was built with.
   const PayloadEstimatorSettings& settings() const { return settings_; }
 
  private:

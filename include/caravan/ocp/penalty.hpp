@@ -7,12 +7,14 @@
 
 namespace caravan {
 
+/// S(h) and its first two derivatives at one h, in the units of the family's settings.
 struct PenaltyValue {
   double value = 0.0;  ///< S(h)
   double d1 = 0.0;     ///< S'(h)
   double d2 = 0.0;     ///< S''(h)
 };
 
+/// (15) at h with the family's (K, eps) (see the top of this file).
 inline PenaltyValue Penalty(double h, const PenaltySettings& s) {
   const double K = s.K, eps = s.eps;
   if (h <= -eps) return {};

@@ -37,25 +37,35 @@ enum class ConstraintKind : int {
   kActuator,      ///< hip-abduction and hand torque limits [N m]
   kCount
 };
+/// The number of ConstraintKind values (the size of the violation arrays).
 inline constexpr int kNumConstraintKinds = static_cast<int>(ConstraintKind::kCount);
 /// "dynamics", "touchdown", "stance", "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region",
 /// "actuator".
 const char* ToString(ConstraintKind kind);
 
+/// Tangent size of one robot in the OCP state: its body (12) and its four feet's (x, y) (8): 20.
 inline constexpr int kRobotStateDim = kBodyTangentDim + 2 * kNumFeet;  // 20
+/// Inputs of one robot in the OCP: forces 4 x 3, landings 4 x 2, f_h 3, tau_h 3: 26.
 inline constexpr int kRobotOcpInputDim = 3 * kNumFeet + 2 * kNumFeet + 6;  // 26
+/// Offset of foot f's ground force in a robot's OCP input: kOcpForce + 3 f (world [N]).
 inline constexpr int kOcpForce = 0;    // + 3 f
+/// Offset of foot f's landing (x, y) in a robot's OCP input: kOcpLanding + 2 f (world [m]).
 inline constexpr int kOcpLanding = 12; // + 2 f
+/// Offset of the hand force f_h in a robot's OCP input (world [N], on the robot).
 inline constexpr int kOcpHandForce = 20;
+/// Offset of the hand torque tau_h in a robot's OCP input (world [N m], on the robot).
 inline constexpr int kOcpHandTorque = 23;
 
 /// One robot's decision inputs at a stage.
 struct RobotOcpInput {
   std::array<Vec3, kNumFeet> f_W = ZeroVec3s();    ///< ground reaction forces, world
   std::array<Vec2, kNumFeet> land_W{Vec2::Zero(), Vec2::Zero(), Vec2::Zero(), Vec2::Zero()};  ///< touchdown (x, y)
+  /// Hand force on the robot, world [N]; the payload receives -f_h.
   Vec3 f_h = Vec3::Zero();
+  /// Hand torque on the robot, world [N m]; the payload receives -tau_h.
   Vec3 tau_h = Vec3::Zero();
 };
+/// The four feet's world (x, y) [m] of one robot, LF RF LH RH (z = z_g(x, y)).
 using FeetXY = std::array<Vec2, kNumFeet>;
 
 /// The NLP variables: states x_k (k <= N), foot states, inputs u_k (k < N).
@@ -74,15 +84,21 @@ struct StageReference {
 /// The problem description (Pinocchio's Model): what does not change while a problem is solved.
 /// Const while stages are evaluated, so several workers may read it at once.
 struct OcpModel {
+  /// The controller's team (payload and external forces as last set).
   TeamDescription team;
+  /// The terrain the constraints and references use.
   Terrain terrain;
+  /// The problem's parameters (horizon, dt, weights, penalties, switches).
   OcpSettings settings;
+  /// Stage sizes of the QP: nx = 12 + 20 R at every stage, nu = 26 R for k < N.
   OcpQpDims dims;
   TermList terms;  ///< every cost and inequality of a stage
 
   /// Validates nothing (the caller has); sizes dims from the team and horizon; terms = StandardTerms().
   void Setup(const TeamDescription& team, const Terrain& terrain, const OcpSettings& settings);
+  /// N.
   int horizon() const { return settings.horizon; }
+  /// R.
   int num_robots() const { return team.num_robots(); }
 };
 
@@ -92,6 +108,7 @@ struct OcpSchedule {
   std::vector<TeamContacts> contacts;    ///< [k <= N] s_{k,f}^i
   TeamContacts contacts_before;          ///< s_{-1}
   std::vector<StageReference> refs;      ///< [k <= N]
+  /// Sizes every vector for the model's horizon and team (allocates).
   void Resize(const OcpModel& model);
 };
 
@@ -99,11 +116,13 @@ struct OcpSchedule {
 struct StageWorkspace {
   TeamState x_next;                        ///< [body] the step's prediction
   TeamInput u_paper;                       ///< [robot-1] the paper's inputs of the stage
+  /// Jacobians of the step, sized for the team.
   StepJacobians jac;
   Eigen::Matrix<double, 3, Eigen::Dynamic> rows_scratch;  ///< 3 x max(nx, nu)
   std::vector<Mat3> R_WB;                  ///< [body]
   std::vector<TerrainPoint> foot_terrain;  ///< [4 (robot-1) + foot]
   std::vector<Vec3> p_WF;                  ///< [4 (robot-1) + foot]
+  /// Sizes every member for the model (allocates).
   void Resize(const OcpModel& model);
 };
 
@@ -123,15 +142,25 @@ void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const
 /// The multiple-shooting problem: a model, the step's schedule and one worker's workspace.
 class OcpProblem {
  public:
+  /// Copies the team, terrain and settings and sizes the schedule, workspace and dims (allocates; the only
+  /// setup call).
   void Setup(const TeamDescription& team, const Terrain& terrain, const OcpSettings& settings);
 
+  /// N.
   int horizon() const { return model_.settings.horizon; }
+  /// R.
   int num_robots() const { return model_.team.num_robots(); }
+  /// The QP's stage sizes.
   const OcpQpDims& dims() const { return model_.dims; }
+  /// The team modelled.
   const TeamDescription& team() const { return model_.team; }
+  /// The terrain in use.
   const Terrain& terrain() const { return model_.terrain; }
+  /// The problem's parameters.
   const OcpSettings& settings() const { return model_.settings; }
+  /// The whole constant description.
   const OcpModel& model() const { return model_; }
+  /// The contacts and references of the current step.
   const OcpSchedule& schedule() const { return schedule_; }
   /// Replaces the terrain (a new height map, ditches or regions); sizes do not change.
   void SetTerrain(Terrain terrain) { model_.terrain = std::move(terrain); }
@@ -143,9 +172,13 @@ class OcpProblem {
 
   /// s_{k,f}^i for k = 0..N, and the flag before stage 0 (s_{-1}).
   std::vector<TeamContacts>& contacts() { return schedule_.contacts; }
+  /// s_{k,f}^i for k = 0..N, [k][robot-1][foot].
   const std::vector<TeamContacts>& contacts() const { return schedule_.contacts; }
+  /// s_{-1}: the flags before stage 0, [robot-1][foot].
   TeamContacts& contacts_before() { return schedule_.contacts_before; }
+  /// The references of stages k = 0..N (ComputeReferences fills them).
   std::vector<StageReference>& references() { return schedule_.refs; }
+  /// The references of stages k = 0..N.
   const std::vector<StageReference>& references() const { return schedule_.refs; }
 
   /// Exact roll-out of the foot states from stage 0 (the landing map); keeps (6) and (7) exact.
@@ -177,9 +210,11 @@ class OcpProblem {
 
   /// The paper's inputs (f, r = p_f - p, f_h, tau_h) at stage k, and world foot positions.
   void PaperInput(const OcpIterate& it, int k, TeamInput& u) const;
+  /// The world point (x, y, z_g(x, y)) of a foot state [m].
   Vec3 FootWorld(const Vec2& xy) const {
     return Vec3(xy.x(), xy.y(), model_.terrain.height->Height(xy.x(), xy.y()));
   }
+  /// Sizes `it` for the horizon and team (allocates).
   void AllocateIterate(OcpIterate& it) const;
 
  private:
@@ -201,10 +236,17 @@ inline Mat32 FootTangent(const TerrainPoint& tp) {
 }
 
 /// Tangent layout of one body: [dp, dtheta (body frame), dpdot, dOmega].
+///@{
+/// Offsets of dtheta (body frame [rad]), dpdot (world [m/s]) and dOmega (body [rad/s]) in a body's 12.
 inline constexpr int kTangentP = 0, kTangentTheta = 3, kTangentV = 6, kTangentOmega = 9;
+///@}
+/// Offset of body `body` (0 the payload, i robot i) in the OCP's tangent state.
 inline int BodyStateOffset(int body) { return body == 0 ? 0 : kBodyTangentDim + kRobotStateDim * (body - 1); }
+/// Offset of robot `robot` (1..R) in the OCP's tangent state: its body's 12, then its feet's 8.
 inline int RobotStateOffset(int robot) { return kBodyTangentDim + kRobotStateDim * (robot - 1); }
+/// Offset of foot `foot`'s (x, y) of robot `robot` in the OCP's tangent state.
 inline int RobotFootStateOffset(int robot, int foot) { return RobotStateOffset(robot) + kBodyTangentDim + 2 * foot; }
+/// Offset of robot `robot`'s (1..R) 26 inputs in the OCP's input vector.
 inline int RobotInputOffset(int robot) { return kRobotOcpInputDim * (robot - 1); }
 
 }  // namespace caravan

@@ -12,7 +12,9 @@ namespace caravan {
 
 /// The planar part of the payload reference: position in the ground plane and heading.
 struct PlanarPose {
+  /// Position in the ground plane, world (x, y) [m].
   Vec2 xy = Vec2::Zero();
+  /// Heading (rotation about world z) [rad].
   double yaw = 0.0;
 };
 

@@ -28,7 +28,9 @@ struct CostWeights {
 /// The C2 penalty (15) as corrected in DESIGN §2: stiffness K [cost / unit^2], blend width eps [unit],
 /// in the units of the constraint it enforces.
 struct PenaltySettings {
+  /// K: the quadratic branch's curvature [cost / unit^2].
   double K = 42.0;
+  /// eps: width of the cubic blend below the bound [unit]; > 0.
   double eps = 1e-4;
 };
 
@@ -43,15 +45,19 @@ enum class PenaltyFamily : int {
   kActuator,      ///< joint-torque and hand-torque limits, newton metres (not in the paper)
   kCount
 };
+/// The number of PenaltyFamily values.
 inline constexpr int kNumPenaltyFamilies = static_cast<int>(PenaltyFamily::kCount);
 /// "leg_reach", "arm_reach", "unilateral", "friction", "ditch", "region", "actuator" (the scenario keys).
 const char* ToString(PenaltyFamily family);
 
 /// (K, eps) per family, in the family's units. Default: Table I's K = 42, eps = 1e-4 for every family.
 struct PenaltyFamilies {
+  /// Indexed by PenaltyFamily.
   std::array<PenaltySettings, kNumPenaltyFamilies> family = {PenaltySettings{}, PenaltySettings{}, PenaltySettings{},
                                                              PenaltySettings{}, PenaltySettings{}, PenaltySettings{}};
+  /// The family's settings.
   PenaltySettings& operator[](PenaltyFamily f) { return family[static_cast<size_t>(f)]; }
+  /// The family's settings.
   const PenaltySettings& operator[](PenaltyFamily f) const { return family[static_cast<size_t>(f)]; }
   /// Every family to the same (K, eps): the meaning of the deprecated single `mpc.penalty: {K, eps}`.
   void SetAll(const PenaltySettings& s) { family.fill(s); }
@@ -106,6 +112,7 @@ enum class FrictionModel {
 };
 const char* ToString(FrictionModel model);  ///< "pyramid", "inner_octagon" (the scenario values)
 
+/// The optimal-control problem's parameters (Table I by default; scenario keys `mpc.*`).
 struct OcpSettings {
   int horizon = 15;             ///< N
   double dt = 1.0 / 30.0;       ///< shooting interval [s]
@@ -113,8 +120,10 @@ struct OcpSettings {
   /// The inner octagon by default: the plants' friction is a cone, and a plan at the pyramid's corners
   /// had its forces cut by the plant (measured: the push's only cut, 2.1 N s, gone with the octagon).
   FrictionModel friction_model = FrictionModel::kInnerOctagon;
+  /// (12), (13) and the payload and terminal weights.
   CostWeights weights;
   PenaltyFamilies penalty;  ///< (15) per inequality family
+  /// Which inequality families are enforced.
   ConstraintSwitches constraints;
   /// Cap on how far the payload reference may run ahead of the measured payload [m]; <= 0: no cap.
   double reference_leash = 0.3;
@@ -134,9 +143,12 @@ struct VelocityCommand {
 
 /// Commands over time: each holds from its start time to the next one's.
 struct CommandSegment {
+  /// From when the command holds [s] (absolute time).
   double start_time = 0.0;
+  /// The payload velocity command.
   VelocityCommand command;
 };
+/// Command segments sorted by start_time (CommandAt's lookup).
 using CommandSchedule = std::vector<CommandSegment>;
 
 /// The command in force at `time` (zero before the first segment).

@@ -31,6 +31,7 @@ struct StageReference;
 
 /// Consecutive coordinates of the stage's tangent state (input == false) or input (input == true).
 struct VarBlock {
+  /// True: a group of u_k; false: of the tangent state x_k.
   bool input = false;
   int offset = 0;  ///< into x_k's tangent vector (nx) or u_k (nu)
   int size = 3;    ///< 1..3
@@ -39,15 +40,22 @@ struct VarBlock {
 
 /// Up to kMaxRows residuals and their Jacobian with respect to up to kMaxVars variable groups.
 struct Residual {
+  /// Residual rows per block, at most.
   static constexpr int kMaxRows = 4;
+  /// Variable groups per block, at most.
   static constexpr int kMaxVars = 4;
+  /// Fixed-size storage of the rows.
   using RowVector = Eigen::Matrix<double, kMaxRows, 1>;
+  /// Fixed-size storage of one group's Jacobian block (rows x up to 3).
   using Jacobian = Eigen::Matrix<double, kMaxRows, 3>;
 
+  /// Rows in use.
   int rows = 0;
   RowVector h = RowVector::Zero();       ///< h[0..rows)
   RowVector weight = RowVector::Zero();  ///< least squares: w[0..rows); unused by inequalities
+  /// Variable groups in use.
   int vars = 0;
+  /// var[0..vars): the groups J is taken with respect to.
   std::array<VarBlock, kMaxVars> var{};
   std::array<Jacobian, kMaxVars> J{};    ///< J[v].topLeftCorner(rows, var[v].size) = dh / d var[v]
 
@@ -91,8 +99,11 @@ class ResidualSink {
 /// What every term reads at stage k, computed once per stage before the terms run (Crocoddyl's
 /// calc cache). Valid during one stage evaluation only.
 struct StageView {
+  /// The problem description.
   const OcpModel& model;
+  /// The iterate being evaluated.
   const OcpIterate& it;
+  /// The stage, 0..N.
   int k = 0;
   bool terminal = false;                          ///< k == N: no inputs
   const TeamContacts& contacts;                   ///< s_k [robot-1]
@@ -102,9 +113,13 @@ struct StageView {
   const TerrainPoint* foot_terrain = nullptr;     ///< [4 (robot-1) + foot] ground under each foot state
   const Vec3* p_WF = nullptr;                     ///< [4 (robot-1) + foot] foot position, world
 
+  /// The terrain under robot `robot`'s (1..R) foot `foot`.
   const TerrainPoint& FootTerrain(int robot, int foot) const { return foot_terrain[4 * (robot - 1) + foot]; }
+  /// Robot `robot`'s (1..R) foot `foot` in the world [m].
   const Vec3& FootWorld(int robot, int foot) const { return p_WF[4 * (robot - 1) + foot]; }
+  /// R_WB of body `body` (0 the payload, i robot i) at x_k.
   const Mat3& Rotation(int body) const { return R_WB[body]; }
+  /// s_{k,f} of robot `robot` (1..R), foot `foot`.
   bool InStance(int robot, int foot) const {
     return contacts[static_cast<size_t>(robot - 1)][static_cast<size_t>(foot)];
   }
@@ -124,6 +139,7 @@ class StageTerm {
   virtual void Evaluate(const StageView& view, ResidualSink& sink) const = 0;
 };
 
+/// Every term of a problem, evaluated in order.
 using TermList = std::vector<std::unique_ptr<const StageTerm>>;
 
 /// The terms of the paper's problem (DESIGN §2) in evaluation order.

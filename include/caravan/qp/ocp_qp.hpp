@@ -29,29 +29,38 @@ namespace caravan {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
+/// Stage sizes of an OcpQp: nx[k] states at stages k = 0..N, nu[k] inputs at k = 0..N-1.
 struct OcpQpDims {
   std::vector<int> nx;  ///< N+1 entries
   std::vector<int> nu;  ///< N entries
+  /// N, the number of intervals.
   int horizon() const { return static_cast<int>(nu.size()); }
   int num_variables() const;    ///< sum nx + sum nu
   int num_constraints() const;  ///< sum nx (x_0 = x0 and the N dynamics)
   /// True when nx has N+1 entries and every entry is >= 0.
   bool IsValid() const;
+  /// Same sizes at every stage.
   bool operator==(const OcpQpDims&) const = default;
 };
 
 /// Dimensions with the same nx and nu at every stage.
 OcpQpDims UniformDims(int horizon, int nx, int nu);
 
+/// The QP's data, stage by stage (the problem at the top of this file); every block is dense and
+/// column-major.
 struct OcpQp {
+  /// The stage sizes every block has.
   OcpQpDims dims;
   std::vector<MatrixXd> A;  ///< [k < N]: nx[k+1] x nx[k]
   std::vector<MatrixXd> B;  ///< [k < N]: nx[k+1] x nu[k]
+  /// b_k, the dynamics' offset: [k < N], nx[k+1].
   std::vector<VectorXd> b;  ///< [k < N]: nx[k+1]
   std::vector<MatrixXd> Q;  ///< [k <= N]: nx[k] x nx[k], symmetric
   std::vector<MatrixXd> S;  ///< [k < N]: nu[k] x nx[k]
   std::vector<MatrixXd> R;  ///< [k < N]: nu[k] x nu[k], symmetric
+  /// q_k, the state gradient: [k <= N], nx[k].
   std::vector<VectorXd> q;  ///< [k <= N]: nx[k]
+  /// r_k, the input gradient: [k < N], nu[k].
   std::vector<VectorXd> r;  ///< [k < N]: nu[k]
   VectorXd x0;              ///< nx[0]
 
@@ -66,15 +75,20 @@ struct OcpQp {
 /// 52x52"). Does not allocate when the sizes agree.
 bool CheckSizes(const OcpQp& qp, std::string* message = nullptr);
 
+/// A primal-dual solution of an OcpQp.
 struct OcpQpSolution {
+  /// x_k: [k <= N], nx[k].
   std::vector<VectorXd> x;    ///< [k <= N]: nx[k]
+  /// u_k: [k < N], nu[k].
   std::vector<VectorXd> u;    ///< [k < N]: nu[k]
   std::vector<VectorXd> lam;  ///< [k <= N]: nx[k], multiplier of x_k's defining equality (k = 0: of x_0 = x0)
+  /// Sizes the vectors for `dims` (allocates).
   void Resize(const OcpQpDims& dims);
   /// True when the vectors have the sizes of `dims`.
   bool HasDims(const OcpQpDims& dims) const;
 };
 
+/// Outcome of OcpQpSolver::Solve: a value, never an exception.
 enum class QpStatus {
   kSuccess,
   kRegularized,       ///< solved after adding a multiple of the identity to a non-PD block
@@ -84,15 +98,19 @@ enum class QpStatus {
 };
 /// "success", "regularized", "not_positive_definite", "non_finite", "size_mismatch".
 const char* ToString(QpStatus status);
+/// True for kSuccess and kRegularized: the solution may be used.
 inline bool Succeeded(QpStatus s) { return s == QpStatus::kSuccess || s == QpStatus::kRegularized; }
 
 /// Residuals of the KKT conditions of a candidate solution (infinity norms): stationarity with
 /// respect to x and u, and the equality constraints. Allocates; for tests and diagnostics. Both are
 /// +inf when the sizes of `qp` or `sol` are inconsistent.
 struct KktResidual {
+  /// |stationarity in x and u|_inf.
   double stationarity = 0.0;
+  /// |equality residual (x_0 = x0 and the dynamics)|_inf.
   double equality = 0.0;
 };
+/// The residuals of `sol` for `qp` (see KktResidual).
 KktResidual ComputeKktResidual(const OcpQp& qp, const OcpQpSolution& sol);
 
 /// The objective value at a candidate solution.
@@ -114,10 +132,12 @@ void MakeRandomTeamLikeOcpQp(int robots, int horizon, std::uint64_t seed, OcpQp&
 class OcpQpSolver {
  public:
   virtual ~OcpQpSolver() = default;
+  /// Sizes the back-end's workspace for `dims` (the only call that may allocate).
   virtual void Setup(const OcpQpDims& dims) = 0;
   /// Solves `qp` into `sol`. Contract: returns QpStatus::kNonFinite when any entry of the QP data or
   /// of the solution is NaN or Inf (the SQP relies on it and does not check the QP itself).
   virtual QpStatus Solve(const OcpQp& qp, OcpQpSolution& sol) = 0;
+  /// "riccati" or "sparse_kkt" (the names MakeQpSolver takes).
   virtual std::string Name() const = 0;
 };
 

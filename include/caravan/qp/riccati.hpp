@@ -30,6 +30,7 @@
 
 namespace caravan {
 
+/// Options of RiccatiSolver.
 struct RiccatiSettings {
   double initial_regularization = 1e-9;  ///< first multiple of I tried when R + B'PB is not PD
   double max_regularization = 1e3;       ///< larger multiples are not tried: kNotPositiveDefinite
@@ -42,21 +43,26 @@ struct RiccatiSettings {
 /// into consecutive blocks, each zero outside its row ranges. No block straddles column nu[k] (the
 /// B|A boundary); a block without row ranges is entirely zero.
 struct StageSparsity {
+  /// Rows [begin, end) of M.
   struct RowRange {
     int begin = 0;  ///< first row
     int end = 0;    ///< one past the last row
+    /// Same range.
     bool operator==(const RowRange&) const = default;
   };
+  /// Columns [begin, end) of M and the row ranges where they may be nonzero.
   struct ColumnBlock {
     int begin = 0;               ///< first column of M
     int end = 0;                 ///< one past the last column of M
     std::vector<RowRange> rows;  ///< ascending, disjoint
+    /// Same columns and rows.
     bool operator==(const ColumnBlock&) const = default;
   };
   int rows = 0;                     ///< nx[k+1]
   int nu = 0;                       ///< nu[k]
   int nx = 0;                       ///< nx[k]
   std::vector<ColumnBlock> blocks;  ///< ascending, covering columns 0..nu+nx-1
+  /// Same shape and blocks.
   bool operator==(const StageSparsity&) const = default;
 };
 
@@ -71,13 +77,16 @@ StageSparsity AnalyzeStageSparsity(const MatrixXd& B, const MatrixXd& A);
 /// True when `pattern` has the shape of [B A] and [B A] is zero outside it.
 bool SparsityCovers(const StageSparsity& pattern, const MatrixXd& B, const MatrixXd& A);
 
+/// The Riccati back-end described at the top of this file (the default, SqpSettings::qp_backend "riccati").
 class RiccatiSolver final : public OcpQpSolver {
  public:
+  /// Call Setup() before Solve().
   explicit RiccatiSolver(RiccatiSettings settings = {}) : settings_(settings) {}
   /// Sizes the workspace for `dims` and resets the sparsity patterns to dense.
   void Setup(const OcpQpDims& dims) override;
   /// Solves `qp` into `sol` (resized if its sizes differ from the dims of Setup()).
   QpStatus Solve(const OcpQp& qp, OcpQpSolution& sol) override;
+  /// "riccati".
   std::string Name() const override { return "riccati"; }
   /// Largest regularization added in the last Solve (0 if none).
   double last_regularization() const { return last_regularization_; }

@@ -44,6 +44,7 @@ std::string ExportQpMatrixMarket(const OcpQp& qp, const std::string& prefix);
 /// for benchmarks and tests that time or check Caravan on the same QP as the HPIPM anchor.
 std::string ImportQpMatrixMarket(const std::string& prefix, OcpQp& qp);
 
+/// Options of SparseKktSolver.
 struct SparseKktSettings {
   double primal_regularization = 1e-9;  ///< rho: added to H's diagonal in the factored matrix
   double dual_regularization = 1e-9;    ///< delta: subtracted on the constraint block's diagonal
@@ -56,11 +57,14 @@ struct SparseKktSettings {
 /// ordering depend on the dims only) and refilled, factored and refined in each Solve().
 class SparseKktSolver final : public OcpQpSolver {
  public:
+  /// Call Setup() before Solve().
   explicit SparseKktSolver(SparseKktSettings settings = {}) : settings_(settings) {}
+  /// Lays out the KKT pattern for `dims` and orders it (allocates).
   void Setup(const OcpQpDims& dims) override;
   /// kNotPositiveDefinite when the factored KKT matrix does not have the inertia (n_z, n_eq, 0)
   /// of a strictly convex equality-constrained QP.
   QpStatus Solve(const OcpQp& qp, OcpQpSolution& sol) override;
+  /// "sparse_kkt".
   std::string Name() const override { return "sparse_kkt"; }
   /// Infinity norm of the unregularized KKT residual after the last Solve's refinement.
   double last_residual() const { return last_residual_; }

@@ -11,6 +11,8 @@
 
 namespace caravan {
 
+/// A closed-loop run: the controller and a plant built from one SimulationConfig (what `caravan run` does,
+/// without the files; a RunWriter as the observer writes them).
 class ClosedLoop {
  public:
   /// Builds the controller (with config.team) and the plant (with PlantTeam(config)): config.plant_model
@@ -26,8 +28,11 @@ class ClosedLoop {
   /// allocates nothing per step beyond what the observer does.
   RunSummary Run(RunObserver* observer = nullptr);
 
+  /// The configuration it was built from.
   const SimulationConfig& config() const { return config_; }
+  /// The plant (its state and counters after Run()).
   const Plant& plant() const { return *plant_; }
+  /// The controller (for its stats and plan after Run()).
   Mpc& mpc() { return *mpc_; }
 
  private:

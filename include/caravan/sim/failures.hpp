@@ -14,6 +14,7 @@
 
 namespace caravan {
 
+/// The checks a closed loop runs on the plant at every step (FailureThresholds says which are fatal).
 enum class FailureCheck : int {
   kGripLost = 0,        ///< shoulder (p + R shoulder_B) to handle farther than arm_reach + margin
   kLegOverextension,    ///< stance foot farther than leg_reach + margin from its hip
@@ -30,12 +31,15 @@ enum class FailureCheck : int {
   kSwingForceDropped,
   kCount
 };
+/// The number of FailureCheck values.
 inline constexpr int kNumFailureChecks = static_cast<int>(FailureCheck::kCount);
 /// "grip_lost", "leg_overextension", "foot_in_ditch", "foot_outside_regions", "fallen", "non_finite", "grasp_torn",
 /// "friction_cutoff", "swing_force_dropped".
 const char* ToString(FailureCheck check);
+/// The check named `name` (ToString's spelling); nullopt for an unknown name.
 std::optional<FailureCheck> FailureCheckFromString(std::string_view name);
 
+/// Margins of the failure checks and the plant's cut budgets (scenario keys `failures.*`).
 struct FailureThresholds {
   double grip_margin = 0.01;           ///< allowed excess over arm_reach [m]
   double leg_margin = 0.01;            ///< allowed excess over leg_reach [m]
@@ -70,6 +74,7 @@ struct FailureThresholds {
 
 /// One check firing on one body.
 struct FailureEvent {
+  /// Which check fired.
   FailureCheck check = FailureCheck::kNonFinite;
   int body = 0;         ///< 0 the payload, i robot i
   int foot = -1;        ///< 0..3 for foot checks, else -1
@@ -91,8 +96,11 @@ std::string Describe(const FailureEvent& event);
 
 /// The checks at one plant step: which fired, and for each the first body (and foot) it fired on.
 struct FailureReport {
+  /// fired[c]: check c fired at this step.
   std::array<bool, kNumFailureChecks> fired{};
+  /// event[c]: check c's first event (valid where fired[c]).
   std::array<FailureEvent, kNumFailureChecks> event{};
+  /// True when some check fired.
   bool Any() const;
   /// The first fired check (in enum order) that `thresholds` call fatal; nullptr when none.
   const FailureEvent* FirstFatal(const FailureThresholds& thresholds) const;

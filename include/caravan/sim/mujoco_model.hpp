@@ -18,7 +18,9 @@ namespace caravan {
 
 /// One robot as the model holds it.
 struct FullBodyRobotInfo {
+  /// The preset's name ("laikago", ...).
   std::string preset;
+  /// The preset as loaded (URDFs, nominal pose, grasp point).
   RobotPresetDetails details;
   std::array<double, kNumFeet> foot_radius{};  ///< foot sphere radius [m]
   std::vector<std::string> leg_joints;         ///< 12, leg-major in the paper's order LF RF LH RH (hip, thigh, calf)
@@ -28,15 +30,23 @@ struct FullBodyRobotInfo {
 /// The terrain as a MuJoCo height field (MuJoCo 2.2 reads elevations only from a file or after
 /// compiling, so the data travels beside the XML).
 struct FullBodyHeightField {
+  ///@{
+  /// Samples along y (rows) and along x (columns).
   int nrow = 0, ncol = 0;       ///< y samples, x samples
+  ///@}
+  ///@{
+  /// World (x, y) of sample (row 0, column 0) [m].
   double x0 = 0.0, y0 = 0.0;    ///< world position of sample (row 0, column 0) [m]
+  ///@}
   double spacing = 0.0;         ///< [m]
   double zmin = 0.0;            ///< lowest sample (the geom's height) [m]
   double zrange = 0.0;          ///< highest minus lowest sample [m]
   std::vector<double> data;     ///< heights [m], row-major (row = y), ditches cut in
+  /// True when the ground is a plane (no height field).
   bool empty() const { return data.empty(); }
 };
 
+/// A team's MuJoCo model and what was derived to build it.
 struct FullBodyModel {
   std::string xml;                          ///< the MJCF document
   std::vector<FullBodyRobotInfo> robots;    ///< [robot-1]

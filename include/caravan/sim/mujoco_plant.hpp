@@ -29,6 +29,7 @@
 
 namespace caravan {
 
+/// The full-body plant described at the top of this file (plant_model "mujoco").
 class MujocoPlant final : public Plant {
  public:
   /// Builds and compiles the team model from `config` (BuildFullBodyModel). `gaits[i-1]` is robot i's
@@ -48,6 +49,7 @@ class MujocoPlant final : public Plant {
   void Advance() override;
   const FullBodyStatus* full_body() const override { return &status_; }
 
+  /// The model it compiled.
   const FullBodyModel& model() const { return model_; }
 
  private:

@@ -35,6 +35,7 @@ struct Disturbance {
   Vec3 torque_W = Vec3::Zero();  ///< about the CoM, world frame [N m]
 };
 
+/// Options of the plants (scenario keys `plant.*`).
 struct PlantSettings {
   double rate = 1000.0;           ///< integration rate 1/h [Hz]
   double mu = 0.8;                ///< friction coefficient of the exact cone the forces are projected on
@@ -74,7 +75,9 @@ struct FullBodySettings {
 
 /// Joint groups whose torque saturation a full-body run counts.
 enum class JointGroup : int { kHip = 0, kThigh, kCalf, kArm, kCount };
+/// The number of JointGroup values.
 inline constexpr int kNumJointGroups = static_cast<int>(JointGroup::kCount);
+/// Names of the joint groups, indexed by JointGroup.
 inline constexpr std::array<const char*, kNumJointGroups> kJointGroupNames = {"hip", "thigh", "calf", "arm"};
 
 /// What a full-body plant measures besides the single-rigid-body state (Plant::full_body()).
@@ -94,9 +97,12 @@ struct FullBodyRobotStatus {
   double slip_distance = 0.0;            ///< integral of the tangential speed of the feet's contact points [m]
   double max_grasp_force = 0.0;          ///< [N]
   double max_grasp_torque = 0.0;         ///< [N m]
+  /// Swing feet that touched the ground before early_contact_progress ended their swing.
   long early_touchdowns = 0;
+  /// Feet still in the air at their planned touchdown (they kept descending).
   long late_touchdowns = 0;
 };
+/// The full-body plant's per-robot measurements and its simulator's warnings.
 struct FullBodyStatus {
   std::vector<FullBodyRobotStatus> robots;  ///< [robot-1]
   long simulator_warnings = 0;              ///< MuJoCo warnings (a diverged step, a full contact buffer)
@@ -134,7 +140,9 @@ struct SwingTrajectory {
   void Start(const Vec3& p_liftoff, double t_liftoff, const Vec3& target, double t_touchdown, double clear);
   /// From time `t` on, land on `target` at `t_touchdown`, continuing from Position(t) and Velocity(t).
   void Reaim(double t, const Vec3& target, double t_touchdown);
+  /// Foot position at time `t` [s], world [m].
   Vec3 Position(double t) const;
+  /// Foot velocity at time `t` [s], world [m/s].
   Vec3 Velocity(double t) const;
 };
 
@@ -154,6 +162,8 @@ struct PlantFoot {
 
 struct FullBodyStatus;
 
+/// What the closed loop drives (see the top of this file): the team's state, feet and contacts, the wrenches
+/// applied, and the counters of what the plant changed in the plan.
 class Plant {
  public:
   virtual ~Plant() = default;
@@ -189,15 +199,25 @@ class Plant {
     Advance();
   }
 
+  /// Plant time: step_index() x dt() [s].
   double time() const { return static_cast<double>(step_) * h_; }
+  /// Steps taken since Reset().
   long step_index() const { return step_; }
+  /// Integration step h = 1 / settings().rate [s].
   double dt() const { return h_; }
+  /// The team the plant integrates (the physical truth).
   const TeamDescription& team() const { return team_; }
+  /// The ground.
   const Terrain& terrain() const { return terrain_; }
+  /// [robot-1]: each robot's gait schedule (with ChangeGait's changes).
   const std::vector<GaitSchedule>& gaits() const { return gaits_; }
+  /// The settings it was built with.
   const PlantSettings& settings() const { return settings_; }
+  /// The scripted disturbances.
   const std::vector<Disturbance>& disturbances() const { return disturbances_; }
 
+  /// x: [0] the payload (its CoM), [i] robot i, at time(); what the controller measures (the payload moved to
+  /// its frame's origin by the closed loop).
   const TeamState& state() const { return x_; }
   /// [robot-1][foot]
   const std::vector<std::array<PlantFoot, kNumFeet>>& feet() const { return feet_; }
@@ -210,6 +230,7 @@ class Plant {
   const TeamInput& applied() const { return applied_; }
   /// Disturbance force / torque on each body over the current step, world frame. [body]
   const std::vector<Vec3>& disturbance_force_W() const { return extra_force_W_; }
+  /// See disturbance_force_W [N m], about each CoM.
   const std::vector<Vec3>& disturbance_torque_W() const { return extra_torque_W_; }
   /// True when some scripted disturbance acts on `body` at any time of the run.
   bool HasDisturbance(int body) const;
@@ -225,11 +246,17 @@ class Plant {
   /// steps whose inputs were applied in (t_end - budget_window, t_end], t_end the end of the last
   /// applied step [N s]; with their largest values over the run and the t_end where they occurred.
   double friction_removed_window() const { return removed_window_.sum(); }
+  /// The largest friction_removed_window over the run [N s].
   double friction_removed_window_peak() const { return removed_window_peak_; }
+  /// The end of that window [s].
   double friction_removed_window_peak_time() const { return removed_window_peak_time_; }
+  /// The planned force on swing feet over the last budget_window [N s].
   double swing_force_window() const { return swing_window_.sum(); }
+  /// The largest swing_force_window over the run [N s].
   double swing_force_window_peak() const { return swing_window_peak_; }
+  /// The end of that window [s].
   double swing_force_window_peak_time() const { return swing_window_peak_time_; }
+  /// Touchdowns since Reset().
   long landings() const { return landings_; }
   /// Touchdowns without a usable plan target, landed at the hip projected onto the terrain.
   long fallback_landings() const { return fallback_landings_; }
@@ -247,6 +274,8 @@ class Plant {
   void ResetCommon(const TeamState& x, const std::vector<std::array<Vec3, kNumFeet>>& feet_W);
   /// The scripted disturbances acting over the current step, into disturbance_force_W/torque_W.
   void UpdateDisturbances();
+  /// Robot `robot`'s (1..R) hip of `foot` projected vertically onto the terrain, world [m] (the fallback
+  /// landing).
   Vec3 HipOnTerrain(int robot, int foot) const;
   /// Ends ApplyInputs: pushes this step's increments of removed_impulse_ and swing_impulse_ into the
   /// windows and updates their peaks. Call exactly once per ApplyInputs, after the counters.
@@ -255,9 +284,13 @@ class Plant {
   /// Sum of the last n pushed values over a ring buffer sized at setup; allocation-free after that.
   class WindowSum {
    public:
+    /// Sizes the ring for n values (allocates).
     void Resize(size_t n);
+    /// Forgets every value.
     void Clear();
+    /// Adds v, dropping the value pushed n pushes ago.
     void Push(double v);
+    /// The sum of the last n values (never negative).
     double sum() const { return sum_ > 0.0 ? sum_ : 0.0; }  // round-off never shows a negative sum
 
    private:
@@ -267,15 +300,23 @@ class Plant {
     double sum_ = 0.0;
   };
 
+  /// The physical truth.
   TeamDescription team_;
+  /// The ground.
   Terrain terrain_;
+  /// [robot-1].
   std::vector<GaitSchedule> gaits_;
+  /// The settings.
   PlantSettings settings_;
+  /// The scripted disturbances.
   std::vector<Disturbance> disturbances_;
   std::vector<std::array<long, 2>> disturbance_steps_;  ///< [d]: first step, one past the last
 
+  /// Integration step [s].
   double h_ = 1e-3;
+  /// Steps since Reset().
   long step_ = 0;
+  /// ApplyInputs was called for the current step.
   bool inputs_applied_ = false;
   TeamState x_;                                       ///< [body]
   std::vector<std::array<PlantFoot, kNumFeet>> feet_;  ///< [robot-1][foot]
@@ -286,18 +327,29 @@ class Plant {
   std::vector<Vec3> extra_torque_W_;                  ///< [body]
   TerrainPoint terrain_point_;                        ///< scratch
 
+  /// friction_removed_impulse() [N s].
   double removed_impulse_ = 0.0;
+  /// friction_clipped_steps().
   long clipped_steps_ = 0;
+  /// swing_force_impulse() [N s].
   double swing_impulse_ = 0.0;
   double recorded_removed_ = 0.0;  ///< removed_impulse_ at the last RecordStepCuts
   double recorded_swing_ = 0.0;    ///< swing_impulse_ at the last RecordStepCuts
+  /// friction_removed_window()'s ring.
   WindowSum removed_window_;
+  /// swing_force_window()'s ring.
   WindowSum swing_window_;
+  /// friction_removed_window_peak() [N s].
   double removed_window_peak_ = 0.0;
+  /// friction_removed_window_peak_time() [s].
   double removed_window_peak_time_ = 0.0;
+  /// swing_force_window_peak() [N s].
   double swing_window_peak_ = 0.0;
+  /// swing_force_window_peak_time() [s].
   double swing_window_peak_time_ = 0.0;
+  /// landings().
   long landings_ = 0;
+  /// fallback_landings().
   long fallback_landings_ = 0;
 };
 

@@ -33,12 +33,16 @@ struct ModelMismatch {
   std::optional<Vec3> payload_com;
 };
 
+/// Everything a closed-loop run needs: the resolved form of a scenario file (io/scenario.hpp), or built in
+/// code.
 struct SimulationConfig {
   TeamDescription team;             ///< what the controller assumes
   ModelMismatch mismatch;           ///< the plant's payload, where it differs
+  /// The ground, shared by the controller and the plant.
   Terrain terrain;
   std::vector<GaitSchedule> gaits;  ///< [robot-1]; shared by the controller and the plant
   CommandSchedule commands;         ///< payload velocity commands
+  /// The controller's settings.
   MpcSettings mpc;
   /// Online payload estimation (scenario key mpc.payload_estimation): when enabled, a
   /// PayloadEstimator runs at the plant rate on the hand wrenches the plant applied (srbd) or
@@ -56,6 +60,7 @@ struct SimulationConfig {
   /// iterations, so a run is reproducible byte for byte; "wall_clock": the measured solve time, which
   /// differs from run to run and machine to machine.
   struct SolveTimeModel {
+    /// "model" or "wall_clock".
     std::string source = "model";
     double fixed_ms = 0.5;          ///< [ms] per MPC step
     double per_iteration_ms = 1.0;  ///< [ms] per SQP iteration (about 2 robots, N = 15 on the project's VM)
@@ -63,7 +68,7 @@ struct SimulationConfig {
     double DelayMs(double wall_ms, int iterations) const {
       return source == "wall_clock" ? wall_ms : fixed_ms + per_iteration_ms * iterations;
     }
-  } solve_time;
+  } solve_time;  ///< Only with delay_by_solve_time.
   PlantSettings plant;              ///< plant.rate is the integration rate
   /// "srbd": the single-rigid-body plant (SrbdPlant, fast, the controller's own model); "mujoco": the
   /// articulated robots in MuJoCo with a whole-body controller each (MujocoPlant).
@@ -71,7 +76,9 @@ struct SimulationConfig {
   /// [robot-1]: the preset each robot was built from ("" for none); the full-body plant needs them.
   std::vector<std::string> presets;
   FullBodySettings full_body;       ///< the full-body plant's model and whole-body control
+  /// The failure checks' margins, budgets and which are fatal.
   FailureThresholds failures;
+  /// Scripted pushes on the plant's bodies.
   std::vector<Disturbance> disturbances;
   double duration = 8.0;            ///< simulated time [s]
   Vec3 payload_initial_position = Vec3(0.0, 0.0, 0.7);  ///< world [m]
@@ -112,6 +119,7 @@ class Plant;
 /// What an observer sees at every plant step (valid during the callback only). The row's time is
 /// plant.time(): the state there, the contacts and wrenches that act over the step starting there.
 struct PlantStepView {
+  /// The plant after this row's state was sampled.
   const Plant& plant;
   /// The controller's payload reference at the plant time (interpolated on the active plan's grid).
   const BodyState& payload_reference;
@@ -125,7 +133,9 @@ struct PlantStepView {
 /// What an observer sees after every MPC step.
 struct MpcStepView {
   double time;           ///< plan time t0 [s]
+  /// The plan just made.
   const MpcPlan& plan;
+  /// Its statistics.
   const MpcStats& stats;
   double wall_ms;        ///< solve time measured around Mpc::Step [ms]
 };
@@ -134,19 +144,25 @@ struct MpcStepView {
 class RunObserver {
  public:
   virtual ~RunObserver() = default;
+  /// After every MPC step.
   virtual void OnMpcStep(const MpcStepView&) {}
+  /// At every plant time, after the plant's inputs for the step were applied and before it advances.
   virtual void OnPlantStep(const PlantStepView&) {}
   /// Polled at every plant step; true ends the run with outcome "interrupted".
   virtual bool StopRequested() { return false; }
 };
 
+/// How a run ended.
 enum class RunOutcome { kCompleted, kFailed, kInterrupted };
 /// "completed", "failed", "interrupted".
 const char* ToString(RunOutcome outcome);
 
+/// The number of SqpStatus values (RunSummary::status_counts' size).
 inline constexpr int kNumSqpStatuses = static_cast<int>(SqpStatus::kOverTolerance) + 1;
 
+/// What a closed-loop run sums up at its end (summary.json holds the same).
 struct RunSummary {
+  /// How the run ended.
   RunOutcome outcome = RunOutcome::kCompleted;
   std::optional<FailureEvent> failure;  ///< the fatal failure that ended a failed run
   std::array<long, kNumFailureChecks> failure_counts{};  ///< plant steps at which each check fired
@@ -154,6 +170,7 @@ struct RunSummary {
   double wall_time = 0.0;        ///< [s]
   double real_time_factor = 0.0; ///< simulated time / wall time
   long plant_steps = 0;          ///< rows written (one per plant time)
+  /// Control steps taken.
   long mpc_steps = 0;
   // Payload tracking against the controller's reference (horizontal position, yaw).
   double position_error_max = 0.0;  ///< [m]
@@ -165,8 +182,10 @@ struct RunSummary {
   /// Mean and max of |v_xy - v_cmd,xy| from velocity_error_from on (command rotated by the reference
   /// yaw) [m/s]; NaN when the run ended before.
   double velocity_error_mean = 0.0;
+  /// See velocity_error_mean [m/s].
   double velocity_error_max = 0.0;
   double friction_removed_impulse = 0.0;  ///< [N s]
+  /// Plant steps at which the friction projection changed a stance force.
   long friction_clipped_steps = 0;
   double swing_force_impulse = 0.0;       ///< planned force on feet the plant had in swing [N s]
   /// The budgeted measures (failures.budget_window, FailureCheck::kFrictionCutoff / kSwingForceDropped):
@@ -179,29 +198,43 @@ struct RunSummary {
   double swing_force_window_peak = 0.0;         ///< [N s]
   double swing_force_window_peak_time = 0.0;    ///< [s]
   double swing_force_limit = 0.0;               ///< [N s]
+  /// Touchdowns over the run.
   long landings = 0;
+  /// Touchdowns without a usable plan target (landed at the hip projection).
   long fallback_landings = 0;
+  /// Median wall time of Mpc::Step over the run [ms].
   double solve_ms_median = 0.0;
+  /// 99th percentile [ms].
   double solve_ms_p99 = 0.0;
+  /// Largest [ms].
   double solve_ms_max = 0.0;
+  /// Mean [ms].
   double solve_ms_mean = 0.0;
   std::array<long, kNumSqpStatuses> status_counts{};  ///< by SqpStatus
+  /// Steps that returned the shifted previous plan (MpcStats::used_previous_plan).
   long used_previous_plan = 0;
   /// Plan quality over the MPC steps: the largest violation of each ConstraintKind in any returned
   /// plan (its units), the steps whose plan was over a tolerance (MpcStats::over_tolerance), and the
   /// plans' cost: median, max, and the steps above kCostOutlierFactor times the median.
   std::array<double, kNumConstraintKinds> plan_violation_max{};
+  /// Steps whose plan was over a tolerance.
   long plan_over_tolerance_steps = 0;
   /// Steps whose plan was over a tolerance yet whose status said success (0 unless a bug).
   long plan_over_tolerance_successes = 0;
+  /// Median cost of the plans.
   double plan_cost_median = 0.0;
+  /// Largest cost of a plan.
   double plan_cost_max = 0.0;
+  /// Plans whose cost exceeded kCostOutlierFactor x the median.
   long plan_cost_outlier_steps = 0;
+  /// See plan_cost_outlier_steps.
   static constexpr double kCostOutlierFactor = 1000.0;
   /// Largest hand wrench each robot's hand applied over the run, as trajectory.csv's robot<i>.hand.f
   /// and .hand.tau (srbd: the plan's; mujoco: the weld's measured wrench): |f_h| [N], |tau_h| [N m].
   struct HandWrenchPeak {
+    /// Largest |f_h| [N].
     double force = 0.0;
+    /// Largest |tau_h| [N m].
     double torque = 0.0;
   };
   std::vector<HandWrenchPeak> hand_wrench_peak;  ///< [robot-1]
@@ -219,8 +252,11 @@ struct RunSummary {
   /// trunk and foot positions; mujoco: the actuators' applied torques. unreachable_steps counts the
   /// loaded feet (srbd) whose position no leg configuration reaches, summed over plant steps.
   struct JointTorquePeak {
+    /// Largest torque per joint kind (hip abduction, hip flexion, knee) [N m].
     Vec3 torque = Vec3::Zero();
+    /// The joints' limits [N m] (infinity: none).
     Vec3 limit = Vec3::Constant(std::numeric_limits<double>::infinity());
+    /// Loaded foot-steps no leg configuration reaches (srbd).
     long unreachable_steps = 0;
   };
   std::vector<JointTorquePeak> joint_torque_peak;  ///< [robot-1]

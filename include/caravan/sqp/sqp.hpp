@@ -11,6 +11,8 @@
 
 namespace caravan {
 
+/// Outcome of an SQP solve (and of Mpc::Step): a value, never an exception; Succeeded() says whether the plan
+/// may be used.
 enum class SqpStatus {
   kConverged,         ///< step and constraint violation below the tolerances
   kMaxIterations,     ///< iteration limit reached with the plan within every tolerance (the normal
@@ -26,6 +28,8 @@ enum class SqpStatus {
                       ///< but is not a success; stats say which kind and by how much
   // Keep kOverTolerance last: kNumSqpStatuses (caravan/sim/simulation.hpp) counts up to it.
 };
+/// "converged", "max_iterations", "line_search_failed", "qp_failed", "non_finite", "invalid_input",
+/// "invalid_time", "over_tolerance".
 const char* ToString(SqpStatus status);
 /// True for the statuses of a plan that may be used as it is: converged, or the iteration budget
 /// spent with every constraint kind within its tolerance.
@@ -37,24 +41,32 @@ inline bool Succeeded(SqpStatus s) { return s == SqpStatus::kConverged || s == S
 /// shooting interval (m, rad, m/s, rad/s mixed: the largest entry). A huge value disables a kind
 /// (the dynamics' default, 1e6: a real-time plan carries one Gauss-Newton step's linearization error).
 struct ConstraintTolerances {
+  /// Indexed by ConstraintKind, in the kind's units.
   std::array<double, kNumConstraintKinds> value = Defaults();
+  /// The kind's tolerance.
   double& operator[](ConstraintKind kind) { return value[static_cast<size_t>(kind)]; }
+  /// The kind's tolerance.
   double operator[](ConstraintKind kind) const { return value[static_cast<size_t>(kind)]; }
   /// The first kind whose violation in `max_violation` exceeds its tolerance, or kCount when none.
   ConstraintKind FirstExceeded(const std::array<double, kNumConstraintKinds>& max_violation) const;
   /// The largest ratio violation / tolerance over the kinds (+inf for a NaN); above 1 is over.
   double Excess(const std::array<double, kNumConstraintKinds>& max_violation) const;
+  /// The default tolerances (scenario keys `mpc.sqp.tolerance.*`, docs/scenario.md).
   static std::array<double, kNumConstraintKinds> Defaults();
 };
 
+/// Options of the SQP (scenario keys `mpc.sqp.*`, docs/scenario.md).
 struct SqpSettings {
   int max_iterations = 1;              ///< per MPC step (1 = real-time iteration)
   int max_iterations_first = 30;       ///< for the very first (cold) solve
   double step_tolerance = 1e-6;        ///< converged when max |step| is below this ...
   double constraint_tolerance = 1e-8;  ///< ... and the largest dynamics defect below this
   double merit_equality_weight = 1e2;  ///< initial nu; raised to 2 |lambda|_inf when needed
+  /// Armijo constant of the sufficient-decrease test.
   double armijo = 1e-4;
+  /// Step-length factor per backtrack, in (0, 1).
   double backtrack = 0.5;
+  /// Backtracks before the line search fails.
   int max_backtracks = 10;
   std::string qp_backend = "riccati";  ///< "riccati" or "sparse_kkt"
   /// Line search in the real-time iterations after the first solve. Off by default: with a single
@@ -80,17 +92,27 @@ struct SqpSettings {
   /// refined step replaces it only if its own full step has the lower merit. Each re-solve costs one
   /// evaluation of the cost terms and one QP solve. 0 disables.
   int active_set_refinements = 2;
+  /// Trigger of a refinement, as a fraction of the kind's tolerance.
   double refine_trigger = 0.1;
+  /// When a plan counts as within its constraints (kOverTolerance otherwise).
   ConstraintTolerances tolerance;
+  /// Empty when valid, else a message naming the field.
   std::string Validate() const;
 };
 
+/// How one SqpSolver::Solve went (MpcStats copies it).
 struct SqpStats {
+  /// The solve's outcome.
   SqpStatus status = SqpStatus::kMaxIterations;
+  /// Iterations run.
   int iterations = 0;
+  /// Cost incl. penalties at the returned iterate.
   double cost = 0.0;
+  /// Merit function at the returned iterate.
   double merit = 0.0;
+  /// Largest entry of the last QP step.
   double step_norm = 0.0;
+  /// Last line-search step length.
   double alpha = 1.0;
   int extra_iterations = 0;  ///< accepted steps beyond the budget, taken because the plan was over tolerance
   int refinements = 0;       ///< QP re-solves with a predicted active set (SqpSettings::active_set_refinements)
@@ -98,16 +120,21 @@ struct SqpStats {
   std::array<double, kNumConstraintKinds> max_violation{};
   /// The first kind over its tolerance at the returned iterate (kCount when none).
   ConstraintKind over_tolerance = ConstraintKind::kCount;
+  /// The last QP solve's status.
   QpStatus qp_status = QpStatus::kSuccess;
   int qp_dense_fallbacks = 0;  ///< Riccati stages whose A, B left the structural pattern (should be 0)
+  /// [ms].
   double time_derivatives_ms = 0.0;
+  /// [ms].
   double time_qp_ms = 0.0;
+  /// [ms].
   double time_line_search_ms = 0.0;
 };
 
 /// Creates the back-end named in SqpSettings::qp_backend (nullptr for an unknown name).
 std::unique_ptr<OcpQpSolver> MakeQpSolver(const std::string& name);
 
+/// The SQP of DESIGN §4 on an OcpProblem (the Mpc's workhorse); Setup once, then Solve per step.
 class SqpSolver {
  public:
   /// Allocates the QP, its solution, the trial iterate and the back-end.
@@ -120,8 +147,11 @@ class SqpSolver {
   SqpStats Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search = true);
   /// The QP built at the last linearization (for export and tests).
   const OcpQp& qp() const { return qp_; }
+  /// The QP built at the last linearization.
   OcpQp& qp() { return qp_; }
+  /// The QP back-end.
   OcpQpSolver& qp_solver() { return *qp_solver_; }
+  /// The last QP step.
   const OcpQpSolution& last_step() const { return step_; }
 
  private:
