@@ -82,3 +82,10 @@ else()
   set_tests_properties(python_example_push PROPERTIES LABELS python ENVIRONMENT
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MPLBACKEND=Agg")
 endif()
+
+# The Python quick start of docs/api.md (no matplotlib): exits 1 unless the plan and the run are right.
+add_test(NAME python_example_quickstart
+         COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/examples/python/quickstart.py
+                 ${CMAKE_CURRENT_BINARY_DIR}/quickstart_example)
+set_tests_properties(python_example_quickstart PROPERTIES LABELS python ENVIRONMENT
+  "PYTHONPATH=${PROJECT_BINARY_DIR}/python")

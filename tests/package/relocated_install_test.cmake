@@ -68,6 +68,14 @@ if(NOT num_steps EQUAL 5)
   message(FATAL_ERROR "step_push printed ${num_steps} control steps, not 5")
 endif()
 
+# The quick start of docs/api.md, against the installed package: it exits 1 unless every plan succeeded
+# and the payload went where the command sent it.
+run("running the C++ quick start from the moved prefix" ${moved}/bin/quickstart)
+message(STATUS "quickstart:\n${run_output}")
+if(NOT run_output MATCHES "every plan succeeded")
+  message(FATAL_ERROR "quickstart did not report its plans")
+endif()
+
 # From its own build tree, outside the prefix, the example is pointed at the data by the environment.
 set(ENV{CARAVAN_DATA_DIR} ${moved}/share/caravan)
 run("running the example from its build tree with CARAVAN_DATA_DIR" ${example_build}/step_push)
