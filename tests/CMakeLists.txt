@@ -38,3 +38,23 @@ add_test(NAME package_relocated_install_test
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_test -DGENERATOR=${CMAKE_GENERATOR}
           -DCXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/package/relocated_install_test.cmake)
 set_tests_properties(package_relocated_install_test PROPERTIES LABELS "package" TIMEOUT 900)
+
+# The reference documentation (issue 13, item 6). docs/api.md shows the two quick starts that ctest runs
+# (examples/cpp/quickstart.cpp in package_relocated_install_test, examples/python/quickstart.py in
+# python_example_quickstart): docs_snippets checks that its blocks equal the files.
+add_test(NAME docs_snippets
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DDOC=docs/api.md
+          -DFILES=examples/cpp/quickstart.cpp,examples/python/quickstart.py
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/snippets_test.cmake)
+set_tests_properties(docs_snippets PROPERTIES LABELS "docs")
+# docs_doxygen: Doxygen (Debian's doxygen, scripts/setup) over include/caravan with every warning an
+# error, an undocumented public symbol included (docs/Doxyfile); the HTML lands in the test's folder.
+find_program(CARAVAN_DOXYGEN doxygen)
+if(CARAVAN_DOXYGEN)
+  add_test(NAME docs_doxygen
+    COMMAND ${CMAKE_COMMAND} -DDOXYGEN=${CARAVAN_DOXYGEN} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+            -DWORK=${CMAKE_CURRENT_BINARY_DIR}/docs_doxygen -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/doxygen_test.cmake)
+  set_tests_properties(docs_doxygen PROPERTIES LABELS "docs")
+else()
+  message(STATUS "docs_doxygen is not run: no doxygen (Debian's doxygen; scripts/setup installs it)")
+endif()
