@@ -18,13 +18,18 @@ namespace caravan {
 /// `robot<i>.<foot>.contact`, `.p.*`, `.f.*`; `robot<i>.hand.f.*`, `.hand.tau.*`; then
 /// `<body>.disturbance.f.*`,
 /// `.tau.*` for every body under a scripted disturbance. Positions and forces in the world frame, w in
-/// the body frame, q as w, x, y, z; hand wrench acting on the robot.
+/// the body frame, q as w, x, y, z; hand wrench acting on the robot. Columns added since are appended
+/// after these (never renamed or reordered): for plant "mujoco" per robot `robot<i>.<joint>.q`, `.tau`
+/// (URDF joint names), `robot<i>.grasp.error`, `robot<i>.<foot>.planned_contact`; then
+/// `friction_removed.window`, `swing_force.window` [N s]; with payload estimation
+/// `payload.estimate.{mass, com.x, com.y, com.z, mass_std}`; with the disturbance observer
+/// `payload.external_force.*` and `robot<i>.external_force.*` [N].
 std::vector<std::string> TrajectoryColumns(const SimulationConfig& config);
 /// Column names of mpc.csv: t, status, iterations, cost, merit, step_norm, alpha, `viol.<kind>` per
 /// ConstraintKind, `time.{derivatives,qp,line_search,total,wall}_ms`, used_previous_plan, then per robot
 /// and foot `robot<i>.<foot>.foothold.{t,x,y,z}` (nan when no touchdown lies in the horizon); then the
 /// constraint kinds added since the first release (viol.actuator), extra_iterations and over_tolerance
-/// (the first kind over its tolerance, empty when none).
+/// (the first kind over its tolerance, empty when none), refinements.
 std::vector<std::string> MpcColumns(const SimulationConfig& config);
 
 /// An output file of the run folder could not be written (disk full, quota, I/O error). The message
