@@ -119,7 +119,7 @@ class Plant;
 /// What an observer sees at every plant step (valid during the callback only). The row's time is
 /// plant.time(): the state there, the contacts and wrenches that act over the step starting there.
 struct PlantStepView {
-  /// The plant after this row's state was sampled.
+  /// The plant at the row's time, with the inputs of the step starting there applied.
   const Plant& plant;
   /// The controller's payload reference at the plant time (interpolated on the active plan's grid).
   const BodyState& payload_reference;
