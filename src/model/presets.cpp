@@ -24,11 +24,13 @@ namespace fs = std::filesystem;
 
 class PresetError {
  public:
-  explicit PresetError(std::string what) : what_(std::move(what)) {}
+  explicit PresetError(std::string what, std::string key = {}) : what_(std::move(what)), key_(std::move(key)) {}
   const std::string& what() const { return what_; }
+  const std::string& key() const { return key_; }  ///< the dotted key at fault, when known
 
  private:
   std::string what_;
+  std::string key_;
 };
 
 std::string Lower(std::string s) {
@@ -53,7 +55,7 @@ class PresetReader {
     os << file_;
     if (node.IsDefined() && node.Mark().line >= 0) os << ":" << node.Mark().line + 1;
     os << ": key '" << key << "' " << message;
-    throw PresetError(os.str());
+    throw PresetError(os.str(), key);
   }
 
   // The map at `key`; rejects keys outside `allowed` so that a typo does not pass silently.
@@ -178,17 +180,13 @@ std::string CheckInertiaMatrix(const Mat3& inertia) {
   return {};
 }
 
-RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& data_dir) {
-  PresetReader in(file);
+// A preset from its YAML map (a file's, or one LoadRobotFromUrdf writes). `legs`: the leg names to lump
+// with (null: Unitree naming); `arm_optional`: no `arm` key means a robot without an arm.
+RobotPresetDetails BuildPreset(const YAML::Node& root, const PresetReader& in, const std::string& data_dir,
+                               const QuadrupedLegNames* legs, bool arm_optional) {
   RobotPresetDetails details;
-  details.file = file;
+  details.file = in.file();
   RobotDescription& robot = details.robot;
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file);
-  } catch (const YAML::Exception& e) {
-    throw PresetError(file + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
   in.CheckKeys(root, "", {"name", "urdf", "stance", "leg_reach_margin", "arm", "body_size", "overrides"});
   const auto resolve = [&](const std::string& p) {
     return fs::path(p).is_absolute() ? p : (fs::path(data_dir) / p).string();
@@ -203,74 +201,99 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
   const double thigh = in.RequiredNumber(stance, "stance", "thigh");
   const double calf = in.RequiredNumber(stance, "stance", "calf");
   std::string error;
-  const auto quad = LumpQuadrupedUrdf(resolve(in.RequiredString(root, "", "urdf")), hip, thigh, calf, &error);
+  const std::string quad_urdf = resolve(in.RequiredString(root, "", "urdf"));
+  const auto quad = legs != nullptr ? LumpQuadrupedUrdf(quad_urdf, *legs, hip, thigh, calf, &error)
+                                    : LumpQuadrupedUrdf(quad_urdf, hip, thigh, calf, &error);
   if (!quad) in.Fail(root["urdf"], "urdf", "is unusable: " + error);
+  details.urdf = quad_urdf;
+  // The leg names the lumping used: Unitree's, with each foot the child of its *_foot_fixed joint.
+  if (const auto tree = ReadUrdf(quad_urdf, &error)) {
+    if (legs != nullptr) {
+      details.legs = *legs;
+    } else {
+      for (auto& leg : details.legs) {
+        const std::string fixed = leg.hip_joint.substr(0, 2) + "_foot_fixed";
+        for (const UrdfJoint& j : tree->joints) {
+          if (j.name == fixed) leg.foot_link = j.child;
+        }
+      }
+    }
+    for (const UrdfJoint& j : tree->joints) {
+      if (j.name == details.legs[0].hip_joint) details.trunk_link = j.parent;
+    }
+  }
 
   // The arm at its nominal pose, mounted on the trunk.
-  const YAML::Node arm_node = in.Required(root, "", "arm");
-  in.CheckKeys(
-      arm_node, "arm",
-      {"urdf", "mount_xyz", "mount_rpy", "joints", "shoulder_joint", "hand_link", "hand_point", "reach"});
+  const bool has_arm = !arm_optional || root["arm"].IsDefined();
+  const YAML::Node arm_node = has_arm ? in.Required(root, "", "arm") : YAML::Node();
   std::map<std::string, double> arm_q;
-  if (const YAML::Node joints = arm_node["joints"]; joints.IsDefined()) {
-    if (!joints.IsMap()) in.Fail(joints, "arm.joints", "must be a map of joint name to angle");
-    for (const auto& kv : joints) {
-      const auto k = kv.first.as<std::string>();
-      arm_q[k] = in.Number(kv.second, "arm.joints." + k);
-    }
-  }
-  const std::string arm_urdf = resolve(in.RequiredString(arm_node, "arm", "urdf"));
-  const auto arm_at_zero = LumpUrdf(arm_urdf, {}, &error);
-  if (!arm_at_zero) in.Fail(arm_node["urdf"], "arm.urdf", "is unusable: " + error);
-  for (const auto& [joint, q] : arm_q) {
-    if (!arm_at_zero->joint_child.count(joint)) {
-      in.Fail(arm_node["joints"][joint], "arm.joints." + joint, "names no joint of " + arm_urdf);
-    }
-  }
-  const auto arm = LumpUrdf(arm_urdf, arm_q, &error);
-  if (!arm) in.Fail(arm_node["joints"], "arm.joints", "is unusable: " + error);
+  std::string arm_urdf, hand_link;
+  std::optional<UrdfBody> arm;
   Eigen::Isometry3d X_TA = Eigen::Isometry3d::Identity();  // arm root frame A in the trunk frame T
-  X_TA.translation() = in.Vector(in.Required(arm_node, "arm", "mount_xyz"), "arm.mount_xyz");
-  if (const YAML::Node rpy = arm_node["mount_rpy"]; rpy.IsDefined()) {
-    const Vec3 r = in.Vector(rpy, "arm.mount_rpy");
-    X_TA.linear() = (Eigen::AngleAxisd(r.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(r.y(), Vec3::UnitY()) *
-                     Eigen::AngleAxisd(r.x(), Vec3::UnitX()))
-                        .toRotationMatrix();
-  }
-  const std::string shoulder_joint = in.RequiredString(arm_node, "arm", "shoulder_joint");
-  const auto shoulder_it = arm->joint_child.find(shoulder_joint);
-  if (shoulder_it == arm->joint_child.end()) {
-    in.Fail(arm_node["shoulder_joint"], "arm.shoulder_joint", "names no joint of the arm URDF");
-  }
-  const std::string hand_link = in.RequiredString(arm_node, "arm", "hand_link");
-  if (!arm->X_RL.count(hand_link))
-    in.Fail(arm_node["hand_link"], "arm.hand_link", "names no link of the arm URDF");
-  Vec3 hand_point_L = Vec3::Zero();
-  if (const YAML::Node p = arm_node["hand_point"]; p.IsDefined())
-    hand_point_L = in.Vector(p, "arm.hand_point");
-  const Vec3 hand_A = arm->X_RL.at(hand_link) * hand_point_L;
-  const Vec3 shoulder_A = arm->X_RL.at(shoulder_it->second).translation();
-  bool on_chain = false;
-  const double stretched = StretchedArmLength(*arm, shoulder_it->second, hand_link, hand_A, &on_chain);
-  if (!on_chain)
-    in.Fail(arm_node["hand_link"], "arm.hand_link", "is not below arm.shoulder_joint in the arm's chain");
-  robot.arm_reach = in.RequiredNumber(arm_node, "arm", "reach");
-  if (!(robot.arm_reach > 0.0) || robot.arm_reach > stretched) {
-    in.Fail(arm_node["reach"], "arm.reach",
-            "must be positive and at most the stretched arm length " + std::to_string(stretched) + " m");
+  Vec3 hand_point_L = Vec3::Zero(), hand_A = Vec3::Zero(), shoulder_A = Vec3::Zero();
+  double stretched = 0.0;
+  if (has_arm) {
+    in.CheckKeys(
+        arm_node, "arm",
+        {"urdf", "mount_xyz", "mount_rpy", "joints", "shoulder_joint", "hand_link", "hand_point", "reach"});
+    if (const YAML::Node joints = arm_node["joints"]; joints.IsDefined()) {
+      if (!joints.IsMap()) in.Fail(joints, "arm.joints", "must be a map of joint name to angle");
+      for (const auto& kv : joints) {
+        const auto k = kv.first.as<std::string>();
+        arm_q[k] = in.Number(kv.second, "arm.joints." + k);
+      }
+    }
+    arm_urdf = resolve(in.RequiredString(arm_node, "arm", "urdf"));
+    const auto arm_at_zero = LumpUrdf(arm_urdf, {}, &error);
+    if (!arm_at_zero) in.Fail(arm_node["urdf"], "arm.urdf", "is unusable: " + error);
+    for (const auto& [joint, q] : arm_q) {
+      if (!arm_at_zero->joint_child.count(joint)) {
+        in.Fail(arm_node["joints"][joint], "arm.joints." + joint, "names no joint of " + arm_urdf);
+      }
+    }
+    arm = LumpUrdf(arm_urdf, arm_q, &error);
+    if (!arm) in.Fail(arm_node["joints"], "arm.joints", "is unusable: " + error);
+    X_TA.translation() = in.Vector(in.Required(arm_node, "arm", "mount_xyz"), "arm.mount_xyz");
+    if (const YAML::Node rpy = arm_node["mount_rpy"]; rpy.IsDefined()) {
+      const Vec3 r = in.Vector(rpy, "arm.mount_rpy");
+      X_TA.linear() = (Eigen::AngleAxisd(r.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(r.y(), Vec3::UnitY()) *
+                       Eigen::AngleAxisd(r.x(), Vec3::UnitX()))
+                          .toRotationMatrix();
+    }
+    const std::string shoulder_joint = in.RequiredString(arm_node, "arm", "shoulder_joint");
+    const auto shoulder_it = arm->joint_child.find(shoulder_joint);
+    if (shoulder_it == arm->joint_child.end()) {
+      in.Fail(arm_node["shoulder_joint"], "arm.shoulder_joint", "names no joint of the arm URDF");
+    }
+    hand_link = in.RequiredString(arm_node, "arm", "hand_link");
+    if (!arm->X_RL.count(hand_link))
+      in.Fail(arm_node["hand_link"], "arm.hand_link", "names no link of the arm URDF");
+    if (const YAML::Node p = arm_node["hand_point"]; p.IsDefined())
+      hand_point_L = in.Vector(p, "arm.hand_point");
+    hand_A = arm->X_RL.at(hand_link) * hand_point_L;
+    shoulder_A = arm->X_RL.at(shoulder_it->second).translation();
+    bool on_chain = false;
+    stretched = StretchedArmLength(*arm, shoulder_it->second, hand_link, hand_A, &on_chain);
+    if (!on_chain)
+      in.Fail(arm_node["hand_link"], "arm.hand_link", "is not below arm.shoulder_joint in the arm's chain");
+    robot.arm_reach = in.RequiredNumber(arm_node, "arm", "reach");
+    if (!(robot.arm_reach > 0.0) || robot.arm_reach > stretched) {
+      in.Fail(arm_node["reach"], "arm.reach",
+              "must be positive and at most the stretched arm length " + std::to_string(stretched) + " m");
+    }
   }
 
   // One body: trunk, legs and arm (Assumption 2), in trunk axes; positions relative to its CoM.
   const MassProperties quad_mp{quad->total_mass, quad->com_T, quad->inertia};
-  const MassProperties arm_mp{arm->total_mass, X_TA * arm->com_R,
-                              X_TA.linear() * arm->inertia * X_TA.linear().transpose()};
-  const MassProperties lumped = Combine(quad_mp, arm_mp);
+  const MassProperties lumped =
+      has_arm ? Combine(quad_mp, MassProperties{arm->total_mass, X_TA * arm->com_R,
+                                                X_TA.linear() * arm->inertia * X_TA.linear().transpose()})
+              : quad_mp;
   robot.mass = lumped.mass;
   robot.inertia = lumped.inertia;
   details.lumped_mass = lumped.mass;
   details.lumped_inertia = lumped.inertia;
   details.arm_stretched_length = stretched;
-  details.urdf = resolve(in.RequiredString(root, "", "urdf"));
   details.stance_hip = hip;
   details.stance_thigh = thigh;
   details.stance_calf = calf;
@@ -283,15 +306,15 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
   // Actuator limits from the URDFs' efforts: the leg joints (the front-left leg's; Unitree legs are
   // alike), and the arm's weakest joint as a conservative bound on each axis of the hand torque.
   if (const auto tree = ReadUrdf(details.urdf, &error)) {
-    static constexpr std::array<const char*, 3> kLegJoints = {"FL_hip_joint", "FL_thigh_joint",
-                                                              "FL_calf_joint"};
+    const UrdfLegNames& lf = details.legs[0];
+    const std::array<const std::string*, 3> leg_joints = {&lf.hip_joint, &lf.thigh_joint, &lf.calf_joint};
     for (const UrdfJoint& j : tree->joints) {
       for (int k = 0; k < 3; ++k) {
-        if (j.name == kLegJoints[static_cast<size_t>(k)] && j.effort > 0.0) robot.leg_torque_limit(k) = j.effort;
+        if (j.name == *leg_joints[static_cast<size_t>(k)] && j.effort > 0.0) robot.leg_torque_limit(k) = j.effort;
       }
     }
   }
-  if (const auto tree = ReadUrdf(arm_urdf, &error)) {
+  if (const auto tree = has_arm ? ReadUrdf(arm_urdf, &error) : std::nullopt) {
     double weakest = std::numeric_limits<double>::infinity();
     for (const UrdfJoint& j : tree->joints) {
       if (j.type != JointType::kFixed && j.effort > 0.0) weakest = std::min(weakest, j.effort);
@@ -318,9 +341,11 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
     robot.hip_B[i] = quad->hip_T[i] - lumped.com;
     details.foot_B[i] = quad->foot_T[i] - lumped.com;
   }
-  robot.shoulder_B = X_TA * shoulder_A - lumped.com;
-  for (ArmJointLimit& j : robot.arm_joints) j.origin_B -= lumped.com;
-  robot.hand_offset_B = X_TA * hand_A - lumped.com;
+  if (has_arm) {
+    robot.shoulder_B = X_TA * shoulder_A - lumped.com;
+    for (ArmJointLimit& j : robot.arm_joints) j.origin_B -= lumped.com;
+    robot.hand_offset_B = X_TA * hand_A - lumped.com;
+  }
   double foot_z = 0.0;
   for (const auto& p : quad->foot_T) foot_z += p.z() / kNumFeet;
   robot.nominal_height = lumped.com.z() - foot_z;  // flat ground through the foot centres
@@ -373,13 +398,24 @@ RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& da
     }
   }
   if (!(robot.nominal_height > 0.0)) in.Fail(stance, "stance", "puts the feet above the CoM");
-  if ((robot.hand_offset_B - robot.shoulder_B).norm() > robot.arm_reach) {
+  if (has_arm && (robot.hand_offset_B - robot.shoulder_B).norm() > robot.arm_reach) {
     std::ostringstream os;
     os << "puts the hand " << (robot.hand_offset_B - robot.shoulder_B).norm()
        << " m from the shoulder, beyond arm.reach " << robot.arm_reach << " m";
     in.Fail(arm_node["joints"].IsDefined() ? arm_node["joints"] : arm_node, "arm.joints", os.str());
   }
   return details;
+}
+
+RobotPresetDetails LoadPresetFile(const std::string& file, const std::string& data_dir) {
+  const PresetReader in(file);
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file);
+  } catch (const YAML::Exception& e) {
+    throw PresetError(file + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  return BuildPreset(root, in, data_dir, nullptr, false);
 }
 
 }  // namespace
@@ -431,6 +467,97 @@ std::optional<RobotPresetDetails> LoadRobotPresetDetails(const std::string& name
     return fail(e.what());
   } catch (const YAML::Exception& e) {
     return fail(file.string() + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+std::optional<RobotPresetDetails> LoadRobotFromUrdf(const UrdfRobotSpec& spec, std::string* error, std::string* key) {
+  const auto fail = [&](const std::string& k, const std::string& message) -> std::optional<RobotPresetDetails> {
+    if (error != nullptr) *error = message;
+    if (key != nullptr) *key = k;
+    return std::nullopt;
+  };
+  std::string e, k;
+  const auto tree = ReadUrdf(spec.urdf, &e);
+  if (!tree) return fail("urdf", e);
+  const std::string file = "URDF file '" + spec.urdf + "'";
+  const auto legs = FindQuadrupedLegs(*tree, spec.legs, &e, &k);
+  if (!legs) return fail(k, file + ": " + e);
+  const auto geometry = CheckClosedFormLegs(*tree, *legs, &e);
+  if (!geometry) return fail("urdf", file + ": " + e);
+  if (spec.arm != "z1" && spec.arm != "none") return fail("arm", "must be z1 or none, got '" + spec.arm + "'");
+  if (spec.arm == "none" && spec.arm_mount) return fail("arm_mount", "needs arm: z1");
+
+  // The preset map that a data/presets file would hold for this robot.
+  YAML::Node root(YAML::NodeType::Map);
+  root["name"] = tree->robot_name.empty() ? fs::path(spec.urdf).stem().string() : tree->robot_name;
+  root["urdf"] = fs::absolute(spec.urdf).lexically_normal().string();
+  Vec3 stance = Vec3::Zero();
+  if (spec.stance) {
+    stance = *spec.stance;
+  } else {
+    // Feet straight under the thigh joints at a fraction of the stretched leg: the law of cosines for
+    // the knee, then the flexion that cancels the foot's x (leg_kinematics.hpp's LegForward).
+    const double l1 = geometry->thigh_length, l2 = geometry->calf_length;
+    const double D = kDefaultStanceExtension * (l1 + l2);
+    stance.z() = -std::acos(std::clamp((D * D - l1 * l1 - l2 * l2) / (2.0 * l1 * l2), -1.0, 1.0));
+    stance.y() = -std::atan2(l2 * std::sin(stance.z()), l1 + l2 * std::cos(stance.z()));
+  }
+  root["stance"]["hip"] = stance.x();
+  root["stance"]["thigh"] = stance.y();
+  root["stance"]["calf"] = stance.z();
+  root["leg_reach_margin"] = spec.leg_reach_margin;
+  // The trunk's first collision box: the drawn body, and where the Z1 sits by default.
+  const UrdfLink* trunk = nullptr;
+  for (const auto& l : tree->links) {
+    if (l.name == geometry->trunk_link) trunk = &l;
+  }
+  const UrdfCollision* box = nullptr;
+  for (const auto& c : trunk->collisions) {
+    if (c.shape == UrdfShape::kBox && box == nullptr) box = &c;
+  }
+  if (box == nullptr) {
+    // No box: the one spanned by the hips, as high as it is wide (drawing only).
+    Vec3 lo = geometry->hip_T[0], hi = geometry->hip_T[0];
+    for (const Vec3& h : geometry->hip_T) lo = lo.cwiseMin(h), hi = hi.cwiseMax(h);
+    const Vec3 size(hi.x() - lo.x(), hi.y() - lo.y(), hi.y() - lo.y());
+    if (!(size.minCoeff() > 0.0)) return fail("urdf", file + ": the trunk '" + trunk->name + "' has no collision box and its hips span no box");
+    for (int i = 0; i < 3; ++i) root["body_size"].push_back(size(i));
+  }
+  if (spec.arm == "z1") {
+    Vec3 mount = Vec3::Zero();
+    if (spec.arm_mount) {
+      mount = *spec.arm_mount;
+    } else if (box != nullptr) {
+      mount = box->X_LG * Vec3(0.0, 0.0, 0.5 * box->size.z());  // on top of the trunk box, at its centre
+    } else {
+      return fail("arm_mount", file + ": the trunk '" + trunk->name + "' has no collision box to put the Z1 on: give arm_mount");
+    }
+    YAML::Node arm;
+    // The shipped presets' Z1 (data/presets/*.yaml): folded forward, flange level; l_h the paper's 0.4 m.
+    arm["urdf"] = "robots/z1_arm.urdf";
+    for (int i = 0; i < 3; ++i) arm["mount_xyz"].push_back(mount(i));
+    const std::array<std::pair<const char*, double>, 6> q = {
+        {{"joint1", 0.0}, {"joint2", 1.1}, {"joint3", -0.3}, {"joint4", -0.8}, {"joint5", 0.0}, {"joint6", 0.0}}};
+    for (const auto& [name, angle] : q) arm["joints"][name] = angle;
+    arm["shoulder_joint"] = "joint2";
+    arm["hand_link"] = "link06";
+    for (const double v : {0.051, 0.0, 0.0}) arm["hand_point"].push_back(v);
+    arm["reach"] = 0.4;
+    root["arm"] = arm;
+  }
+  try {
+    RobotPresetDetails details = BuildPreset(root, PresetReader(file), DataDirectory(), &*legs, true);
+    details.file = spec.urdf;
+    return details;
+  } catch (const PresetError& p) {
+    const std::string& pk = p.key();
+    const std::string scenario_key = pk.rfind("stance", 0) == 0 ? "stance"
+                                     : pk == "leg_reach_margin" ? "leg_reach_margin"
+                                     : pk.rfind("arm", 0) == 0  ? (spec.arm_mount ? "arm_mount" : "arm")
+                                                                : "urdf";
+    return fail(scenario_key, p.what());
+  } catch (const YAML::Exception& y) {
+    return fail("urdf", file + ": " + y.msg);
   }
 }
 

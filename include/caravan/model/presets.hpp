@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "caravan/model/team.hpp"
+#include "caravan/model/urdf.hpp"
 
 namespace caravan {
 
@@ -48,6 +49,48 @@ struct UrdfLumped {
   Vec3 trunk_box = Vec3::Zero();                    ///< the trunk's collision box (zero when it has none) [m]
 };
 
+/// One leg of a quadruped URDF: its three movable joints (hip abduction, hip flexion, knee) and the
+/// link whose frame origin is the foot's contact point (the foot sphere's centre).
+struct UrdfLegNames {
+  std::string hip_joint, thigh_joint, calf_joint, foot_link;
+};
+/// The legs in the paper's order LF RF LH RH.
+using QuadrupedLegNames = std::array<UrdfLegNames, kNumFeet>;
+
+/// The Unitree names (FL/FR/RL/RR_{hip,thigh,calf}_joint, foot link *_foot) of the shipped URDFs.
+QuadrupedLegNames UnitreeLegNames();
+
+/// Fills the empty names of `given` by the naming convention of FindQuadrupedLegs in `tree` (see
+/// docs/scenario.md, robots[].legs): a movable joint whose name, split at every character that is not a
+/// letter or digit, has exactly one leg token (LF: FL or LF; RF: FR or RF; LH: RL, HL or LH; RH: RR, HR
+/// or RH) and one part token (hip or haa; thigh or hfe; calf, knee or kfe), case-insensitive; the foot:
+/// the link below the calf joint, reached through fixed joints only, whose name has a `foot` or `toe`
+/// token, else the only such leaf link. Given names must exist (the joints movable). nullopt with a
+/// message naming the leg, the part and the missing joint or link, and in `key` the scenario key to set
+/// ("legs.LF.foot_link"), otherwise.
+std::optional<QuadrupedLegNames> FindQuadrupedLegs(const UrdfTree& tree, const QuadrupedLegNames& given,
+                                                   std::string* error, std::string* key = nullptr);
+
+/// The leg geometry the closed-form leg model (leg_kinematics.hpp) assumes, measured at zero joint
+/// angles in the trunk frame (the hip joints' common parent link).
+struct QuadrupedLegGeometry {
+  std::string trunk_link;
+  double hip_offset = 0.0;    ///< d [m], the mean over the legs
+  double thigh_length = 0.0;  ///< l1 [m]
+  double calf_length = 0.0;   ///< l2 [m]
+  std::array<Vec3, kNumFeet> hip_T = ZeroVec3s();  ///< hip joints LF RF LH RH, trunk frame [m]
+};
+
+/// Checks that every leg of `tree` named by `legs` is the 3-joint leg of leg_kinematics.hpp: the four hip
+/// joints share one parent link (the trunk); each leg's joints and foot are one chain hip -> thigh ->
+/// calf -> foot; at zero angles, in the trunk frame, the hip turns about +x, thigh and knee about +y, the
+/// thigh joint sits beside the hip joint along y (outwards: +y on the left legs, -y on the right ones),
+/// the knee straight below the thigh joint and the foot straight below the knee (within 1 mm and 1e-3 in
+/// the axes); all four legs have the same d, l1, l2 within 1 mm. nullopt and a message naming the leg,
+/// the joint and what differs otherwise: torques of the closed-form model would be wrong for such a leg.
+std::optional<QuadrupedLegGeometry> CheckClosedFormLegs(const UrdfTree& tree, const QuadrupedLegNames& legs,
+                                                        std::string* error);
+
 /// Reads a quadruped URDF (Unitree naming: FL/FR/RL/RR_{hip,thigh,calf}_joint and *_foot_fixed,
 /// mapped to LF RF LH RH) with tinyxml2 and lumps every link at the given joint angles [rad]:
 /// thigh and calf the same on all legs, the hip mirrored (+hip_angle on the left legs, -hip_angle
@@ -56,6 +99,10 @@ struct UrdfLumped {
 /// nullopt and a message in `error` when the file cannot be read or lacks the expected joints.
 std::optional<UrdfLumped> LumpQuadrupedUrdf(const std::string& path, double hip_angle, double thigh_angle,
                                             double calf_angle, std::string* error);
+/// The same with the legs named by `legs` (the foot: the origin of legs[f].foot_link).
+std::optional<UrdfLumped> LumpQuadrupedUrdf(const std::string& path, const QuadrupedLegNames& legs,
+                                            double hip_angle, double thigh_angle, double calf_angle,
+                                            std::string* error);
 
 /// Directory that holds robots/ and presets/, looked up at every call, first found wins:
 /// $CARAVAN_DATA_DIR; else PREFIX/share/caravan with PREFIX the directory of the program or shared
@@ -93,9 +140,37 @@ struct RobotPresetDetails {
   std::string hand_link;                            ///< the arm link that holds the handle
   Vec3 hand_point = Vec3::Zero();                   ///< grasp point in hand_link [m]
   Vec3 com_T = Vec3::Zero();                        ///< lumped CoM (legs and arm at their nominal pose), trunk frame [m]
+  QuadrupedLegNames legs = UnitreeLegNames();       ///< the leg joints and foot links the lumping used
+  std::string trunk_link;                           ///< the hip joints' parent link (frame T)
 };
 
 /// LoadRobotPreset, keeping the intermediate results.
 std::optional<RobotPresetDetails> LoadRobotPresetDetails(const std::string& name, std::string* error);
+
+/// A robot described by its own URDF instead of a preset (scenario key robots[].urdf): the preset is
+/// derived from the file as the shipped ones are from theirs.
+struct UrdfRobotSpec {
+  std::string urdf;           ///< the quadruped's URDF (a path that opens as given)
+  QuadrupedLegNames legs;     ///< empty names: found by FindQuadrupedLegs' convention
+  /// Nominal leg angles [rad] (hip mirrored on the right legs); empty: the feet straight under the thigh
+  /// joints at kDefaultStanceExtension of the stretched leg (thigh + calf length).
+  std::optional<Vec3> stance;
+  double leg_reach_margin = 0.9;  ///< l_f = margin (thigh + calf length), as the shipped presets
+  std::string arm = "z1";         ///< "z1" (the shipped Z1 at its presets' nominal pose) or "none"
+  /// The Z1's root frame (link00) in the trunk frame [m]; empty: on top of the trunk's collision box,
+  /// at its centre.
+  std::optional<Vec3> arm_mount;
+};
+inline constexpr double kDefaultStanceExtension = 0.8;
+
+/// The preset of `spec`: LoadPresetFile's lumping and checks (the quadruped at its stance, the arm at its
+/// nominal pose, one body, positions relative to its CoM, efforts from the URDFs, nominal feet within
+/// leg_reach) after FindQuadrupedLegs and CheckClosedFormLegs; details.legs holds the names used. With
+/// arm "none" the body is the quadruped alone and the shoulder, hand offset and arm reach keep
+/// RobotDescription's defaults (a massless grasp point for the scenario to place). nullopt with a
+/// message, and in `key` the scenario key at fault ("urdf", "legs.RH.foot_link", "stance", "arm",
+/// "arm_mount"), otherwise.
+std::optional<RobotPresetDetails> LoadRobotFromUrdf(const UrdfRobotSpec& spec, std::string* error,
+                                                    std::string* key = nullptr);
 
 }  // namespace caravan
