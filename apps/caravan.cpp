@@ -224,6 +224,66 @@ int Model(const std::string& scenario_path, const std::string& out) {
   return kExitCompleted;
 }
 
+// `caravan robots`: each robot as the controller takes it, with what its preset or URDF lumped, so that a
+// user can check a derived robot before running it.
+void PrintVec(const char* label, const caravan::Vec3& v, const char* unit) {
+  std::printf("  %-22s [%.6g, %.6g, %.6g] %s\n", label, v.x(), v.y(), v.z(), unit);
+}
+
+int Robots(const std::string& scenario_path) {
+  auto loaded = LoadForCli(scenario_path, "");
+  if (!loaded) return kExitBadInput;
+  for (const std::string& warning : loaded->warnings) std::cerr << "caravan: " << warning << "\n";
+  const caravan::Scenario& s = *loaded;
+  for (size_t i = 0; i < s.config.team.robots.size(); ++i) {
+    const caravan::RobotDescription& r = s.config.team.robots[i];
+    const std::string preset = i < s.presets.size() ? s.presets[i] : "";
+    const caravan::UrdfRobotSpec* urdf =
+        i < s.urdf_robots.size() && !s.urdf_robots[i].urdf.empty() ? &s.urdf_robots[i] : nullptr;
+    std::optional<caravan::RobotPresetDetails> details;
+    std::string error;
+    if (urdf != nullptr) details = caravan::LoadRobotFromUrdf(*urdf, &error);
+    if (!preset.empty()) details = caravan::LoadRobotPresetDetails(preset, &error);
+    std::printf("robot %zu '%s': ", i + 1, r.name.c_str());
+    if (urdf != nullptr) {
+      std::printf("URDF %s, arm %s\n", urdf->urdf.c_str(), urdf->arm.c_str());
+    } else if (!preset.empty()) {
+      std::printf("preset %s\n", preset.c_str());
+    } else {
+      std::printf("no preset (the scenario's numbers)\n");
+    }
+    if (details) {
+      for (size_t f = 0; f < caravan::kNumFeet; ++f) {
+        const caravan::UrdfLegNames& l = details->legs[f];
+        std::printf("  leg %-18s hip %s, thigh %s, calf %s, foot %s\n", caravan::kFootNames[f],
+                    l.hip_joint.c_str(), l.thigh_joint.c_str(), l.calf_joint.c_str(), l.foot_link.c_str());
+      }
+      std::printf("  %-22s hip %.6g, thigh %.6g, calf %.6g rad\n", "stance", details->stance_hip,
+                  details->stance_thigh, details->stance_calf);
+      std::printf("  %-22s %.6g kg (quadruped%s)\n", "lumped mass", details->lumped_mass,
+                  details->arm_urdf.empty() ? "" : " + arm");
+      PrintVec(("CoM in '" + details->trunk_link + "'").c_str(), details->com_T, "m");
+    }
+    std::printf("  %-22s %.6g kg\n", "mass", r.mass);
+    for (int k = 0; k < 3; ++k) {
+      PrintVec(k == 0 ? "inertia (about CoM)" : "", r.inertia.row(k).transpose(), "kg m^2");
+    }
+    for (size_t f = 0; f < caravan::kNumFeet; ++f) {
+      PrintVec(("hip " + std::string(caravan::kFootNames[f]) + " (rel. CoM)").c_str(), r.hip_B[f], "m");
+    }
+    std::printf("  %-22s %.6g m, thigh %.6g m, calf %.6g m\n", "hip offset", r.hip_offset, r.thigh_length,
+                r.calf_length);
+    std::printf("  %-22s %.6g m\n", "leg reach", r.leg_reach);
+    std::printf("  %-22s %.6g m\n", "nominal height", r.nominal_height);
+    PrintVec("torque limits", r.leg_torque_limit, "N m (hip, thigh, calf)");
+    PrintVec("shoulder (rel. CoM)", r.shoulder_B, "m");
+    PrintVec("hand offset (rel. CoM)", r.hand_offset_B, "m");
+    std::printf("  %-22s %.6g m; hand torque limit %.6g N m; %zu arm joints\n", "arm reach", r.arm_reach,
+                r.hand_torque_limit, r.arm_joints.size());
+  }
+  return kExitCompleted;
+}
+
 // A replay written by a build without the viewer bundle holds no 3D scene: say so where it is written.
 void NoteMissingViewer() {
   if (caravan::ReplayHasViewer() || std::getenv("CARAVAN_REPLAY_TEMPLATE") != nullptr) return;
@@ -559,6 +619,10 @@ int main(int argc, char** argv) {
   sweep->footer("Exit codes: 0 every trial ran (survived or not), 1 some trials did not finish (named on stderr), "
                 "2 bad input (nothing is written), 3 an output could not be written, 130 interrupted (the table "
                 "of the finished trials is still written).");
+  CLI::App* robots = app.add_subcommand(
+      "robots", "Print each robot of a scenario as the controller takes it (mass, CoM, inertia, hips, lengths, "
+                "reach, torque limits) and the leg joints and stance its preset or URDF was lumped with");
+  robots->add_option("scenario", scenario_path, "Scenario YAML; without it the built-in default");
   CLI::App* schema =
       app.add_subcommand("schema", "Print the scenario file reference (docs/scenario.md) in Markdown");
   try {
@@ -584,6 +648,7 @@ int main(int argc, char** argv) {
     return Sweep(scenario_path, sweep_out, sweep_emit, sweep_collect, sweep_args, jobs, caravan_path);
   }
   if (model->parsed()) return Model(scenario_path, model_out);
+  if (robots->parsed()) return Robots(scenario_path);
   if (replay->parsed()) return Replay(run_dir, partial);
   if (schema->parsed()) {
     std::fputs(caravan::ScenarioSchemaMarkdown().c_str(), stdout);

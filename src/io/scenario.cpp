@@ -35,6 +35,8 @@ namespace caravan {
 
 namespace {
 
+namespace fs = std::filesystem;
+
 using Json = nlohmann::ordered_json;
 inline size_t Z(long i) { return static_cast<size_t>(i); }
 constexpr double kPi = 3.14159265358979323846;
@@ -941,6 +943,7 @@ std::vector<GaitEntry> ReadGaits(const At& a) {
 
 struct RobotEntry {
   std::string preset;
+  UrdfRobotSpec urdf;  ///< urdf.urdf empty: not from a URDF; else resolved (absolute path, legs found)
   RobotDescription robot;
   HandAttachment handle;
   std::vector<GaitEntry> gaits;
@@ -950,8 +953,25 @@ struct RobotEntry {
 
 void FillRobot(Table<RobotEntry>& t) {
   t.note =
-      "A robot starts from its preset (data/presets), else from the defaults below; every other key given "
-      "overrides the value. Body-frame vectors are relative to the robot's CoM.";
+      "A robot starts from its preset (data/presets), or from its own quadruped URDF (`urdf`), else from the "
+      "defaults below; every other key given overrides the value. Body-frame vectors are relative to the "
+      "robot's CoM.\n\n"
+      "`urdf` (a path relative to the scenario file) derives the robot as the presets are derived from theirs: "
+      "every link's mass lumped at the nominal `stance` with the arm, CoM, composite inertia about it "
+      "(parallel-axis theorem), hips, hip offset, thigh and calf lengths, leg_reach = leg_reach_margin "
+      "(thigh + calf), nominal height over the feet, the leg joints' efforts as torque limits, body_size from the "
+      "trunk's collision box. The legs are found by name unless `legs` names them: a movable joint whose name, "
+      "split at every character that is not a letter or digit, has one leg token (LF: FL or LF; RF: FR or RF; "
+      "LH: RL, HL or LH; RH: RR, HR or RH) and one part token (hip or haa; thigh or hfe; calf, knee or kfe), "
+      "case-insensitive; the foot is the link below the calf joint, through fixed joints only, whose name has "
+      "a `foot` or `toe` token (else the only leaf link there), and its origin is the contact point. Each leg "
+      "must be the Unitree-like 3-joint leg of the closed-form model (model/leg_kinematics.hpp): at zero angles, "
+      "in the trunk frame, abduction about +x, hip flexion and knee about +y, the thigh joint beside the hip "
+      "joint along y (outwards), knee and foot straight below it, the same lengths on all legs (1 mm); "
+      "otherwise the loader says which leg and joint differ. `arm`: `z1` (the shipped Z1 at the presets' "
+      "nominal pose, on `arm_mount`) or `none` (no arm mass; shoulder, hand_offset and arm_reach keep the "
+      "defaults below unless given). Plant mujoco refuses a robot given by `urdf` (an error at its key): "
+      "run it on plant srbd. config.json holds the derived numbers and the names used.";
   t.Custom(
        "preset", JoinNames(RobotPresetNames(), " | "), "", "the robot to start from",
        [](const At& a, RobotEntry& e) {
@@ -963,6 +983,106 @@ void FillRobot(Table<RobotEntry>& t) {
        },
        [](const RobotEntry& e) { return e.preset.empty() ? Json(Json::value_t::discarded) : Json(e.preset); })
       .Default("none");
+  // A robot from its own URDF (read in `before`, so that the keys after it override what it derives).
+  const auto if_urdf = [](auto write) {
+    return [write](const RobotEntry& e) { return e.urdf.urdf.empty() ? Json(Json::value_t::discarded) : write(e.urdf); };
+  };
+  const auto nothing = [](const At&, RobotEntry&) {};
+  t.Custom("urdf", "path", "", "a quadruped URDF to derive the robot from instead of a preset (see above)", nothing,
+           if_urdf([](const UrdfRobotSpec& u) { return Json(u.urdf); }))
+      .Default("none");
+  t.Custom("legs", "map LF/RF/LH/RH -> {hip_joint, thigh_joint, calf_joint, foot_link}", "",
+           "with urdf: the URDF's leg joints and foot links; names not given are found by the convention above",
+           nothing, if_urdf([](const UrdfRobotSpec& u) {
+             Json j = Json::object();
+             for (size_t f = 0; f < u.legs.size(); ++f) {
+               const UrdfLegNames& l = u.legs[f];
+               j[kFootNames[f]] = Json{{"hip_joint", l.hip_joint}, {"thigh_joint", l.thigh_joint},
+                                       {"calf_joint", l.calf_joint}, {"foot_link", l.foot_link}};
+             }
+             return j;
+           }))
+      .Default("by convention");
+  t.Custom("stance", "{hip, thigh, calf}", "rad",
+           "with urdf: nominal leg angles (hip mirrored on the right legs), at which the robot is lumped", nothing,
+           if_urdf([](const UrdfRobotSpec& u) {
+             if (!u.stance) return Json(Json::value_t::discarded);
+             return Json{{"hip", u.stance->x()}, {"thigh", u.stance->y()}, {"calf", u.stance->z()}};
+           }))
+      .Default("feet under the thigh joints at 0.8 of the stretched leg");
+  t.Custom("leg_reach_margin", "number in (0, 1]", "", "with urdf: leg_reach = margin (thigh + calf length)",
+           nothing, if_urdf([](const UrdfRobotSpec& u) { return Json(u.leg_reach_margin); }))
+      .Default("`0.9`");
+  t.Custom("arm", "z1 | none", "", "with urdf: the shipped Z1 at the presets' nominal pose, or no arm", nothing,
+           if_urdf([](const UrdfRobotSpec& u) { return Json(u.arm); }))
+      .Default("`z1`");
+  t.Custom("arm_mount", "[x, y, z]", "m", "with urdf and arm z1: the Z1's base (link00) in the URDF's trunk frame",
+           nothing, if_urdf([](const UrdfRobotSpec& u) {
+             return u.arm_mount ? Json::array({u.arm_mount->x(), u.arm_mount->y(), u.arm_mount->z()})
+                                : Json(Json::value_t::discarded);
+           }))
+      .Default("on top of the trunk's collision box, at its centre");
+  t.before = [](const At& a, RobotEntry& e) {
+    if (!a) return;
+    if (!a["urdf"]) {
+      for (const char* k : {"legs", "stance", "leg_reach_margin", "arm", "arm_mount"}) {
+        if (a[k]) a[k].Fail("belongs to a robot given by `urdf`");
+      }
+      return;
+    }
+    if (a["preset"]) a["urdf"].Fail("give either preset or urdf, not both");
+    UrdfRobotSpec& spec = e.urdf;
+    const std::string path = kString.read(a["urdf"]);
+    if (path.empty()) a["urdf"].Fail("must name a URDF file");
+    // Relative to the scenario file's directory (the working directory for text without a file).
+    std::error_code ec;
+    const fs::path dir = fs::is_regular_file(a.in->file, ec) ? fs::path(a.in->file).parent_path() : fs::path();
+    spec.urdf = fs::path(path).is_absolute() ? path : (dir / path).lexically_normal().string();
+    if (const At legs = a["legs"]) {
+      legs.CheckKeys({"LF", "RF", "LH", "RH"});
+      for (size_t f = 0; f < spec.legs.size(); ++f) {
+        const At leg = legs[kFootNames[f]];
+        if (!leg) continue;
+        leg.CheckKeys({"hip_joint", "thigh_joint", "calf_joint", "foot_link"});
+        UrdfLegNames& n = spec.legs[f];
+        for (auto [key, name] : {std::pair{"hip_joint", &n.hip_joint}, std::pair{"thigh_joint", &n.thigh_joint},
+                                 std::pair{"calf_joint", &n.calf_joint}, std::pair{"foot_link", &n.foot_link}}) {
+          if (leg[key]) *name = kString.read(leg[key]);
+          if (leg[key] && name->empty()) leg[key].Fail("must not be empty");
+        }
+      }
+    }
+    if (const At st = a["stance"]) {
+      st.CheckKeys({"hip", "thigh", "calf"});
+      Vec3 q;
+      for (int i = 0; i < 3; ++i) {
+        const At v = st[i == 0 ? "hip" : i == 1 ? "thigh" : "calf"];
+        if (!v) v.Fail("is missing");
+        q(i) = kNumber.read(v);
+      }
+      spec.stance = q;
+    }
+    if (a["leg_reach_margin"]) {
+      spec.leg_reach_margin = kDuty.read(a["leg_reach_margin"]);
+    }
+    if (a["arm"]) spec.arm = OneOf({"z1", "none"}, "arm").read(a["arm"]);
+    if (a["arm_mount"]) spec.arm_mount = kVec3.read(a["arm_mount"]);
+    std::string error, key;
+    const auto details = LoadRobotFromUrdf(spec, &error, &key);
+    if (!details) {
+      At at = a;
+      for (size_t from = 0; from <= key.size();) {  // "legs.LF.foot_link" -> a["legs"]["LF"]["foot_link"]
+        const size_t dot = std::min(key.find('.', from), key.size());
+        at = at[key.substr(from, dot - from)];
+        from = dot + 1;
+      }
+      at.Fail(error);
+    }
+    e.robot = details->robot;
+    spec.urdf = details->urdf;
+    spec.legs = details->legs;
+    spec.stance = Vec3(details->stance_hip, details->stance_thigh, details->stance_calf);
+  };
   t.Field("name", kString, AT(robot.name), "", "in messages and the run's files").Default("`robot<i>`");
   t.Field("handle", kVec3, AT(handle.p_B0), "m", "where the hand holds the payload, payload frame")
       .Required("every robot needs its handle: [x, y, z] in the payload frame");
@@ -1042,12 +1162,13 @@ void ReadRobots(const At& a, Scenario& s) {
   SimulationConfig& c = s.config;
   for (size_t i = 0; i < a.size(); ++i) {
     RobotEntry e = ReadSpec<FillRobot>(a[i]);
-    if (e.preset.empty() && !a[i]["name"]) e.robot.name = "robot" + std::to_string(i + 1);
+    if (e.preset.empty() && e.urdf.urdf.empty() && !a[i]["name"]) e.robot.name = "robot" + std::to_string(i + 1);
     c.team.robots.push_back(std::move(e.robot));
     c.team.payload.handles.push_back(e.handle);
     c.gaits.push_back(std::move(e.schedule));
     s.presets.push_back(e.preset);
     c.presets.push_back(e.preset);
+    s.urdf_robots.push_back(std::move(e.urdf));
   }
   if (auto e = ValidateTeam(c.team); !e.empty()) a.Fail(e);
 }
@@ -1057,6 +1178,7 @@ Json WriteRobots(const Scenario& s) {
   for (size_t i = 0; i < robots.size(); ++i) {
     RobotEntry& e = robots[i];
     e.preset = i < s.presets.size() ? s.presets[i] : "";
+    if (i < s.urdf_robots.size()) e.urdf = s.urdf_robots[i];
     e.robot = s.config.team.robots[i];
     e.handle = s.config.team.payload.handles[i];
     for (const GaitSegment& g : s.config.gaits[i].segments()) e.gaits.push_back({g.start_time, g.gait});
@@ -1409,6 +1531,11 @@ void FillScenario(Table<Scenario>& t) {
         (p ? p : a).Warn(note);
       }
       for (size_t i = 0; i < c.presets.size(); ++i) {
+        if (i < s.urdf_robots.size() && !s.urdf_robots[i].urdf.empty()) {
+          a["robots"][i]["urdf"].Fail(
+              "plant mujoco builds robots from presets only (data/presets); a robot given by its own URDF runs on "
+              "plant srbd (the full-body model generator does not yet take a URDF's leg names and arm mount)");
+        }
         if (c.presets[i].empty()) {
           a["robots"][i].Fail("needs a preset: plant mujoco builds each robot from its preset's URDFs");
         }

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "caravan/io/replay.hpp"
+#include "caravan/io/scenario.hpp"
 #include "testing/cli.hpp"
 #include "testing/scratch_dir.hpp"
 
@@ -341,6 +342,26 @@ TEST_F(Cli, SchemaPrintsDocsScenarioMd) {
   EXPECT_EQ(r.exit_code, 0) << r.out;
   EXPECT_TRUE(r.out == ReadFile(fs::path(CARAVAN_SOURCE_DIR) / "docs" / "scenario.md"))
       << "docs/scenario.md is out of date; regenerate it with: build/apps/caravan schema > docs/scenario.md";
+}
+
+TEST_F(Cli, RobotsPrintsEachRobotsNumbersAndWhatTheyWereLumpedFrom) {
+  // scenarios/team3.yaml: Laikago (its mass the Table I override), A1 and Aliengo (their lumped mass).
+  const Result r = RunCli({"robots", (fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "team3.yaml").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const caravan::Scenario s =
+      caravan::LoadScenarioFile((fs::path(CARAVAN_SOURCE_DIR) / "scenarios" / "team3.yaml").string());
+  for (size_t i = 0; i < s.config.team.robots.size(); ++i) {
+    std::string error;
+    const auto d = caravan::LoadRobotPresetDetails(s.presets[i], &error);
+    ASSERT_TRUE(d) << error;
+    char line[200];
+    std::snprintf(line, sizeof(line), "mass                   %.6g kg", s.config.team.robots[i].mass);
+    EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
+    std::snprintf(line, sizeof(line), "lumped mass            %.6g kg (quadruped + arm)", d->lumped_mass);
+    EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
+    EXPECT_NE(r.out.find("preset " + s.presets[i]), std::string::npos) << r.out;
+  }
+  EXPECT_NE(r.out.find("foot FL_foot"), std::string::npos) << r.out;
 }
 
 TEST_F(Cli, DeprecatedKeysAreWarnedAboutBeforeTheRun) {

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "caravan/model/presets.hpp"
 #include "caravan/sim/simulation.hpp"
 
 namespace caravan {
@@ -37,6 +38,9 @@ struct Scenario {
   std::string source;                ///< the file it came from ("<built-in default>" for the default)
   SimulationConfig config;           ///< fully resolved
   std::vector<std::string> presets;  ///< [robot-1]: the preset each robot started from ("" for none)
+  /// [robot-1]: the URDF a robot was derived from (robots[].urdf), resolved: absolute path, leg names
+  /// and stance filled in; `urdf` empty for the others.
+  std::vector<UrdfRobotSpec> urdf_robots;
   std::vector<std::string> warnings; ///< "<file>:<line>:<column>: warning: ..." (deprecated keys), to show
 };
 
