@@ -54,7 +54,10 @@ struct UrdfLumped {
 /// One leg of a quadruped URDF: its three movable joints (hip abduction, hip flexion, knee) and the
 /// link whose frame origin is the foot's contact point (the foot sphere's centre).
 struct UrdfLegNames {
-  std::string hip_joint, thigh_joint, calf_joint, foot_link;
+  std::string hip_joint;    ///< the hip abduction joint (about the trunk's x axis); empty: by convention
+  std::string thigh_joint;  ///< the hip flexion joint (about y); empty: by convention
+  std::string calf_joint;   ///< the knee (about y); empty: by convention
+  std::string foot_link;    ///< the link at the foot's contact point; empty: by convention
 };
 /// The legs in the paper's order LF RF LH RH.
 using QuadrupedLegNames = std::array<UrdfLegNames, kNumFeet>;
@@ -76,7 +79,7 @@ std::optional<QuadrupedLegNames> FindQuadrupedLegs(const UrdfTree& tree, const Q
 /// The leg geometry the closed-form leg model (leg_kinematics.hpp) assumes, measured at zero joint
 /// angles in the trunk frame (the hip joints' common parent link).
 struct QuadrupedLegGeometry {
-  std::string trunk_link;
+  std::string trunk_link;     ///< the hip joints' common parent link, whose frame is the trunk frame
   double hip_offset = 0.0;    ///< d [m], the mean over the legs
   double thigh_length = 0.0;  ///< l1 [m]
   double calf_length = 0.0;   ///< l2 [m]
@@ -166,6 +169,7 @@ struct UrdfRobotSpec {
   /// at its centre.
   std::optional<Vec3> arm_mount;
 };
+/// The default stance's hip-to-foot distance, as a fraction of the stretched leg (thigh + calf length).
 inline constexpr double kDefaultStanceExtension = 0.8;
 
 /// The preset of `spec`: LoadPresetFile's lumping and checks (the quadruped at its stance, the arm at its
