@@ -163,7 +163,11 @@ std::filesystem::path TempDir(const std::string& name) {
 TEST(SparseKktTest, ExportQpMatrixMarketWritesFilesThatParseBack) {
   OcpQp qp;
   MakeRandomOcpQp(VaryingDims(), 6, qp);
-  qp.A[1](2, 3) = 0.0;  // an exact zero is not stored
+  // An exact zero in A_1 (nx[2] x nx[1] = 2 x 5), which the export does not store.
+  const int zero_row = 1, zero_col = 3;
+  ASSERT_LT(zero_row, qp.A[1].rows());
+  ASSERT_LT(zero_col, qp.A[1].cols());
+  qp.A[1](zero_row, zero_col) = 0.0;
   const auto dir = TempDir("export");
   const std::string prefix = (dir / "qp").string();
   ASSERT_EQ(ExportQpMatrixMarket(qp, prefix), "");
@@ -184,7 +188,8 @@ TEST(SparseKktTest, ExportQpMatrixMarketWritesFilesThatParseBack) {
   EXPECT_EQ(E.entries, sp.E.nonZeros());
   EXPECT_EQ(g.dense, MatrixXd(sp.g));
   EXPECT_EQ(e.dense, MatrixXd(sp.e));
-  EXPECT_EQ(E.dense(sp.row_offset[2] + 2, sp.x_offset[1] + 3), 0.0);
+  EXPECT_EQ(E.dense(sp.row_offset[2] + zero_row, sp.x_offset[1] + zero_col), 0.0);
+  EXPECT_EQ(E.entries, (E.dense.array() != 0.0).count());  // no zero among the stored entries
 
   std::ifstream json_file(prefix + ".json");
   const nlohmann::json meta = nlohmann::json::parse(json_file, nullptr, /*allow_exceptions=*/false);
