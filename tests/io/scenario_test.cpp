@@ -8,10 +8,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -432,6 +435,82 @@ TEST(ScenarioDeprecation, PerFamilyKeysOverrideTheSinglePenaltyWhereverTheyAre) 
   EXPECT_EQ(s.warnings.size(), 1u);
 }
 
+// Where two config.json trees differ, one line per difference (its key path and both values): the
+// same keys, types, strings, booleans and integers, and doubles within kUlps * eps * max(1, |a|, |b|).
+// The tolerance is for values derived by arithmetic (the laikago preset's lumped CoM, inertia and
+// the positions relative to that CoM): whether a * b + c rounds once (a fused multiply-add, which
+// GCC emits with -march=native on an FMA machine) or twice (clang here: no -march, so no FMA) moves
+// them by ulps of their operands, which are of order one (metres, kilograms), not of the result:
+// loaded under clang, push.yaml's shoulder.y and hand_offset.y (2.8e-5 m, differences of lever arms
+// of 0.1 m) are 2.1e-19 m and hand_offset.z 5.6e-17 m (one ulp) off the file's values.
+constexpr double kUlps = 4.0;
+void JsonDifferences(const nlohmann::json& a, const nlohmann::json& b, const std::string& path,
+                     std::vector<std::string>& out) {
+  if (a.is_number_float() && b.is_number_float()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    const double scale = std::max({1.0, std::abs(x), std::abs(y)});
+    if (!(std::abs(x - y) <= kUlps * std::numeric_limits<double>::epsilon() * scale)) {
+      std::ostringstream os;
+      os.precision(std::numeric_limits<double>::max_digits10);
+      os << path << ": " << x << " != " << y;
+      out.push_back(os.str());
+    }
+  } else if (a.type() != b.type()) {
+    out.push_back(path + ": " + a.dump() + " != " + b.dump());
+  } else if (a.is_object()) {
+    for (const auto& [key, value] : a.items()) {
+      if (!b.contains(key)) {
+        out.push_back(path + "." + key + ": missing on the right");
+      } else {
+        JsonDifferences(value, b[key], path + "." + key, out);
+      }
+    }
+    for (const auto& [key, value] : b.items()) {
+      if (!a.contains(key)) out.push_back(path + "." + key + ": missing on the left");
+    }
+  } else if (a.is_array()) {
+    if (a.size() != b.size()) {
+      out.push_back(path + ": " + std::to_string(a.size()) + " != " + std::to_string(b.size()) + " entries");
+    } else {
+      for (std::size_t i = 0; i < a.size(); ++i) JsonDifferences(a[i], b[i], path + "[" + std::to_string(i) + "]", out);
+    }
+  } else if (a != b) {
+    out.push_back(path + ": " + a.dump() + " != " + b.dump());
+  }
+}
+
+std::vector<std::string> JsonDifferences(const std::string& a, const std::string& b) {
+  std::vector<std::string> out;
+  JsonDifferences(nlohmann::json::parse(a), nlohmann::json::parse(b), "", out);
+  return out;
+}
+
+TEST(ScenarioDeprecation, JsonDifferencesSeesEveryKindOfChangeButRoundingOfDerivedValues) {
+  const std::string base = R"({"a": 0.1, "b": [1, 2.5], "c": {"d": "x", "e": true}, "f": 2.8e-05})";
+  EXPECT_TRUE(JsonDifferences(base, base).empty());
+  // A few ulps of order one on a small derived value, and on a value of order one, pass.
+  const double eps = std::numeric_limits<double>::epsilon();
+  nlohmann::json j = nlohmann::json::parse(base);
+  j["f"] = 2.8e-05 + 2.0 * eps;
+  j["a"] = 0.1 + eps;
+  EXPECT_TRUE(JsonDifferences(base, j.dump()).empty()) << j.dump();
+  // Anything more is a difference, named by its key path.
+  j["f"] = 2.8e-05 * (1.0 + 1e-9);
+  const std::vector<std::string> f = JsonDifferences(base, j.dump());
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0].rfind(".f: ", 0), 0u) << f[0];
+  for (const char* other : {R"({"a": 0.1, "b": [1, 2.5, 3], "c": {"d": "x", "e": true}, "f": 2.8e-05})",
+                            R"({"a": 0.1, "b": [2, 2.5], "c": {"d": "x", "e": true}, "f": 2.8e-05})",
+                            R"({"a": 0.1, "b": [1, 2.5], "c": {"d": "y", "e": true}, "f": 2.8e-05})",
+                            R"({"a": 0.1, "b": [1, 2.5], "c": {"d": "x", "e": false}, "f": 2.8e-05})",
+                            R"({"a": 0.1, "b": [1, 2.5], "c": {"d": "x"}, "f": 2.8e-05})",
+                            R"({"a": 0.1, "b": [1, 2.5], "c": {"d": "x", "e": true, "g": 1}, "f": 2.8e-05})",
+                            R"({"a": "0.1", "b": [1, 2.5], "c": {"d": "x", "e": true}, "f": 2.8e-05})",
+                            R"({"a": 0.1, "b": [1, 2.6], "c": {"d": "x", "e": true}, "f": 2.8e-05})"}) {
+    EXPECT_EQ(JsonDifferences(base, other).size(), 1u) << other;
+  }
+}
+
 TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToTheSameScenario) {
   // Written by `caravan run scenarios/push.yaml` before the penalty was split by family.
   const Scenario old = LoadScenarioFile(
@@ -453,7 +532,10 @@ TEST(ScenarioDeprecation, ConfigJsonWrittenBeforePerFamilyPenaltiesStillLoadsToT
   EXPECT_FALSE(old.config.payload_estimation.enabled);
   push.config.disturbance_observer.enabled = false;
   push.config.payload_estimation.enabled = false;
-  EXPECT_EQ(ScenarioToJson(old), ScenarioToJson(push));
+  // The same scenario: every key and value, derived doubles up to the rounding of the build that
+  // derives them (the file was written by a GCC -march=native build; see JsonDifferences).
+  const std::vector<std::string> differences = JsonDifferences(ScenarioToJson(old), ScenarioToJson(push));
+  EXPECT_TRUE(differences.empty()) << ::testing::PrintToString(differences);
   EXPECT_EQ(old.warnings.size(), 1u);
 }
 
