@@ -482,9 +482,11 @@ TEST(Replay, MarkupInRobotNamesAndTheDescriptionStaysInsideTheDataBlock) {
   ASSERT_NE(b, std::string::npos);
   const std::string block = html.substr(a + open.size(), b - a - open.size());
   EXPECT_EQ(block.find('<'), std::string::npos) << "a '<' from the data is in the page as markup";
-  // Two scripts (the data and the viewer) and two ends, whatever the data holds.
-  EXPECT_EQ(Count(html, "<script"), 2U);
-  EXPECT_EQ(Count(html, "</script"), 2U);
+  // Two scripts (the data and the viewer; only the data without the viewer, -DCARAVAN_VIEWER=OFF as in
+  // the sanitized tree) and as many ends, whatever the data holds.
+  const std::size_t scripts = ReplayHasViewer() ? 2U : 1U;
+  EXPECT_EQ(Count(html, "<script"), scripts);
+  EXPECT_EQ(Count(html, "</script"), scripts);
   EXPECT_EQ(Count(html, "<img"), 0U);
 
   const json data = EmbeddedData(html);
