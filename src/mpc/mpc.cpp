@@ -190,6 +190,12 @@ std::string Mpc::ExportCurrentQp(const std::string& prefix) const {
 
 namespace {
 
+// The weight robot i (1-based) stands on: its own and its share of the payload's [N].
+double StanceLoad(const TeamDescription& team, int i) {
+  const double g = -team.gravity.z();
+  return team.robots[Z(i - 1)].mass * g + team.payload.mass * g / team.num_robots();
+}
+
 // Cold start: every stage at the measured state, forces carrying the weights, landings at the
 // reference footholds.
 void ColdStart(MpcProblem& p, const TeamState& measured) {
@@ -199,7 +205,6 @@ void ColdStart(MpcProblem& p, const TeamState& measured) {
   for (int k = 0; k <= N; ++k) p.it.x[Z(k)] = measured;
   for (int k = 0; k < N; ++k) {
     for (int i = 1; i <= R; ++i) {
-      const RobotDescription& robot = team.robots[Z(i - 1)];
       RobotOcpInput& u = p.it.u[Z(k)][Z(i - 1)];
       const double share = team.payload.mass * g / R;
       u.f_h = Vec3(0.0, 0.0, -share);
@@ -208,7 +213,7 @@ void ColdStart(MpcProblem& p, const TeamState& measured) {
       int n_stance = 0;
       for (bool b : s) n_stance += b ? 1 : 0;
       for (int f = 0; f < kNumFeet; ++f) {
-        u.f_W[Z(f)] = (s[Z(f)] && n_stance > 0) ? Vec3(0, 0, (robot.mass * g + share) / n_stance) : Vec3::Zero();
+        u.f_W[Z(f)] = (s[Z(f)] && n_stance > 0) ? Vec3(0, 0, StanceLoad(team, i) / n_stance) : Vec3::Zero();
         u.land_W[Z(f)] = p.ocp.references()[Z(k + 1)].foothold[Z(i - 1)][Z(f)].head<2>();
       }
     }
@@ -226,7 +231,6 @@ void ColdStart(MpcProblem& p, const TeamState& measured) {
 void WarmStartTail(MpcProblem& p, int shift) {
   const TeamDescription& team = p.ocp.team();
   const int N = p.ocp.horizon(), R = team.num_robots();
-  const double g = -team.gravity.z();
   for (int k = std::max(0, N - shift); k < N; ++k) {
     for (int i = 0; i < R; ++i) {
       RobotOcpInput& u = p.it.u[Z(k)][Z(i)];
@@ -237,7 +241,7 @@ void WarmStartTail(MpcProblem& p, int shift) {
         n_stance += s[Z(f)] ? 1 : 0;
         total += u.f_W[Z(f)];
       }
-      if (!(total.z() > 0.0)) total = Vec3(0.0, 0.0, team.robots[Z(i)].mass * g + team.payload.mass * g / R);
+      if (!(total.z() > 0.0)) total = Vec3(0.0, 0.0, StanceLoad(team, i + 1));
       for (int f = 0; f < kNumFeet; ++f) {
         u.f_W[Z(f)] = (s[Z(f)] && n_stance > 0) ? Vec3(total / n_stance) : Vec3::Zero();
         u.land_W[Z(f)] = p.ocp.references()[Z(k + 1)].foothold[Z(i)][Z(f)].head<2>();
