@@ -708,6 +708,12 @@ void FillSolveTime(Table<SimulationConfig::SolveTimeModel>& t) {
           "model: fixed_ms + per_iteration_ms * iterations (reproducible); wall_clock: measured (not reproducible)");
   t.Field("fixed_ms", kNonNegative, AT(fixed_ms), "ms", "modelled solve time per MPC step");
   t.Field("per_iteration_ms", kNonNegative, AT(per_iteration_ms), "ms", "modelled solve time per SQP iteration");
+  t.Field("first_solve", OneOf({"delayed", "before_start"}, "first_solve"), AT(first_solve), "",
+          "delayed: the first (cold) solve waits like every other, the robots standing meanwhile; before_start: "
+          "it is done before t = 0 (a controller ready before the robots start)");
+  t.Field("compensate", kBool, AT(compensate), "",
+          "plan from the state predicted one expected solve time (the last step's delay) ahead, rolled forward "
+          "with the plan in force; the plan starts there");
 }
 
 void FillPayloadEstimation(Table<PayloadEstimatorSettings>& t) {

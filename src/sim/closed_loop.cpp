@@ -131,6 +131,71 @@ const TeamState& ClosedLoop::Measured() {
   return measured_;
 }
 
+const TeamInput& ClosedLoop::StandingOnStanceFeet(const TeamInput& u0) {
+  // A robot whose loaded feet are all on the ground keeps its standing input. Otherwise its standing
+  // foot force, summed, is spread equally over the feet the plant has on the ground now: the plant's
+  // gait runs from t = 0, so a swing foot would be asked to hold its share (and the plant would drop
+  // it) while the first solve is computed. In flight the force stays on the feet and the plant drops
+  // and counts it.
+  pre_plan_ = u0;  // same shapes after the first call: no allocation
+  for (size_t i = 0; i < pre_plan_.size(); ++i) {
+    const ContactFlags& c = plant_->contacts()[i];
+    int stance = 0;
+    bool loaded_swing = false;
+    Vec3 total = Vec3::Zero();
+    for (int f = 0; f < kNumFeet; ++f) {
+      stance += c[Z(f)] ? 1 : 0;
+      loaded_swing = loaded_swing || (!c[Z(f)] && u0[i].f_W[Z(f)] != Vec3::Zero());
+      total += u0[i].f_W[Z(f)];
+    }
+    if (stance == 0 || !loaded_swing) continue;
+    for (int f = 0; f < kNumFeet; ++f) {
+      pre_plan_[i].f_W[Z(f)] = c[Z(f)] ? Vec3(total / stance) : Vec3::Zero();
+    }
+  }
+  return pre_plan_;
+}
+
+const TeamState& ClosedLoop::PredictState(const MpcPlan& plan, const TeamState& measured, double t, double d) {
+  const TeamDescription& team = mpc_->team();
+  predicted_ = measured;  // same shapes after the first call: no allocation
+  predicted_contacts_.resize(plant_->contacts().size());
+  predicted_feet_ = plant_->feet_W();  // same shapes after the first call: no allocation
+  predicted_next_ = measured;
+  // The model integrates the payload's CoM: O -> C and back (as the controller does).
+  const Vec3 com = mpc_->payload_com();
+  predicted_[0] = BodyPointState(predicted_[0], com);
+  const double end = t + d;
+  for (double tau = t; tau < end - 1e-12;) {
+    // Steps of at most the plant's interval, up to the next boundary of the plan's shooting grid (its
+    // input is held over an interval).
+    const double k = std::floor((tau - plan.t0) / plan.dt + 1e-9);
+    const double h = std::min({end, plan.t0 + (k + 1.0) * plan.dt, tau + 1.0 / config_.plant.rate}) - tau;
+    // The feet in stance over the sub-step: the plant's gait (a touchdown or liftoff inside the solve);
+    // a foot that touches down in it stands where the plan in force aims it.
+    for (size_t i = 0; i < predicted_contacts_.size(); ++i) {
+      predicted_contacts_[i] = plant_->gaits()[i].ContactsAt(tau);
+      for (int f = 0; f < kNumFeet; ++f) {
+        const PlantFoot& foot = plant_->feet()[i][Z(f)];
+        if (predicted_contacts_[i][Z(f)] && !plant_->contacts()[i][Z(f)] && foot.has_target) {
+          predicted_feet_[i][Z(f)] = foot.target_p_W;
+        }
+      }
+    }
+    predicted_input_ = plan.InputAt(tau);
+    for (size_t i = 0; i < predicted_input_.size(); ++i) {
+      for (int f = 0; f < kNumFeet; ++f) {
+        predicted_input_[i].r_W[Z(f)] = predicted_feet_[i][Z(f)] - predicted_[i + 1].p;
+      }
+    }
+    DiscreteStep(team, h, predicted_, predicted_input_, predicted_contacts_, predicted_next_);
+    std::swap(predicted_, predicted_next_);
+    tau += h;
+  }
+  predicted_[0] = BodyPointState(predicted_[0], -com);
+  return predicted_;
+}
+
 void ClosedLoop::SetTargets(const MpcPlan& plan) {
   const int R = config_.team.num_robots();
   for (int i = 0; i < R; ++i) {
@@ -229,6 +294,8 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   double next_mpc_time = 0.0;
   const MpcPlan* active = nullptr;
   bool pending = false;
+  double expected_delay = 0.0;  // delay compensation: the last step's delay [s]
+  double last_plan_time = -std::numeric_limits<double>::infinity();
   double pending_time = 0.0;
 
   FailureReport report;
@@ -255,6 +322,16 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
     }
     const FailureEvent* fatal = report.FirstFatal(config_.failures);
 
+    // A plan whose solve time has passed goes into force first: the next solve may start at the
+    // same instant (when a solve takes longer than the MPC period) and must neither overwrite it
+    // unapplied nor predict from the plan it replaces.
+    if (delay && pending && t >= pending_time) {
+      std::swap(delayed_active_, delayed_pending_);
+      active = &delayed_active_;
+      pending = false;
+      SetTargets(*active);
+    }
+
     if (!fatal && k < last_step && t >= next_mpc_time - 1e-9) {
       SendScheduledChanges(t);
       if (estimator_) mpc_->SetPayload(estimator_->estimate().mass, estimator_->estimate().com_B);
@@ -262,8 +339,25 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       if (estimator_ && disturbance_) disturbance_->SetPayloadMass(estimator_->estimate().mass);
       if (disturbance_) mpc_->SetExternalForces(disturbance_->estimate());
       const TeamState& measured = Measured();
+      // Delay compensation: the plan starts at the first instant of the MPC grid (its plant row) at or after the
+      // time this solve is expected to be done (the last step's delay; the solve was started that
+      // much ahead of it), from the state the plan in force will have taken the team to by then; the
+      // plan in force stays until that instant.
+      double t_plan = t;
+      const TeamState* x_plan = &measured;
+      const bool compensated = delay && config_.solve_time.compensate && active && expected_delay > 0.0;
+      if (compensated) {
+        const long instant = std::max<long>(
+            mpc_index, static_cast<long>(std::ceil((t + expected_delay) / mpc_period - 1e-9)));
+        mpc_index = instant;
+        // On the plant's rows, like the steps without delay (its first row at or after the instant).
+        const double rows = std::ceil(static_cast<double>(instant) * mpc_period * config_.plant.rate - 1e-9);
+        t_plan = std::max(rows / config_.plant.rate, last_plan_time);
+        x_plan = &PredictState(*active, measured, t, t_plan - t);
+      }
+      last_plan_time = t_plan;
       const auto t_solve = Clock::now();
-      const MpcPlan& plan = mpc_->Step(t, measured, plant_->feet_W());
+      const MpcPlan& plan = mpc_->Step(t_plan, *x_plan, compensated ? predicted_feet_ : plant_->feet_W());
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t_solve).count();
       const MpcStats& stats = mpc_->stats();
       ++sum.mpc_steps;
@@ -279,29 +373,35 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
           sum.plan_violation_max[Z(c)] = std::max(sum.plan_violation_max[Z(c)], stats.max_violation[Z(c)]);
         }
       }
-      if (observer) observer->OnMpcStep(MpcStepView{t, plan, stats, ms});
+      if (observer) observer->OnMpcStep(MpcStepView{t_plan, plan, stats, ms});
       ++mpc_index;
       next_mpc_time = static_cast<double>(mpc_index) * mpc_period;
-      if (delay) {
+      const bool ready_at_start = mpc_index == 1 && config_.solve_time.first_solve == "before_start";
+      if (delay && !ready_at_start) {
         delayed_pending_ = plan;
         pending = true;
-        pending_time = t + 1e-3 * config_.solve_time.DelayMs(ms, stats.iterations);
-        // A real controller starts its next solve only when this one is done.
+        expected_delay = 1e-3 * config_.solve_time.DelayMs(ms, stats.iterations);
+        pending_time = compensated ? std::max(t + expected_delay, t_plan) : t + expected_delay;
+        // A real controller starts its next solve only when this one is done; with the compensation,
+        // one expected delay ahead of its instant of the grid.
+        // (On the plant's rows: the last one that leaves the whole delay before the instant.)
+        if (config_.solve_time.compensate) {
+          next_mpc_time = std::floor((next_mpc_time - expected_delay) * config_.plant.rate + 1e-9) / config_.plant.rate;
+        }
+        // Not before this plan is in force: one plan waits at a time.
         next_mpc_time = std::max(next_mpc_time, pending_time);
+      } else if (delay) {
+        delayed_active_ = plan;  // same shapes: no allocation
+        active = &delayed_active_;
+        SetTargets(*active);
       } else {
         active = &plan;
         SetTargets(plan);
       }
     }
-    if (delay && pending && t >= pending_time) {
-      std::swap(delayed_active_, delayed_pending_);
-      active = &delayed_active_;
-      pending = false;
-      SetTargets(*active);
-    }
 
     // Zero-order hold of the plan in force; before any plan (delay mode) the standing input.
-    const TeamInput& commanded = active ? active->InputAt(t) : u0;
+    const TeamInput& commanded = active ? active->InputAt(t) : StandingOnStanceFeet(u0);
     plant_->ApplyInputs(commanded);
     if (active) ReferenceAt(*active, t, ref, ref_yaw);
 

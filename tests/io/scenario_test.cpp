@@ -69,7 +69,7 @@ TEST(ScenarioFiles, EveryShippedScenarioLoads) {
     EXPECT_EQ(s.config.Validate(), "");
     names.push_back(s.name);
   }
-  for (const char* expected : {"push", "ditches", "ramp", "trot", "crawl", "pronk", "team3", "team4"}) {
+  for (const char* expected : {"push", "ditches", "ramp", "trot", "crawl", "pronk", "team3", "team4", "team8"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected << ".yaml is missing";
   }
 }

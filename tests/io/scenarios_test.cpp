@@ -226,6 +226,8 @@ TEST(Experiments, CrawlCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommanded
 TEST(Experiments, PronkCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("pronk"); }
 TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team3"); }
 TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team4"); }
+// Eight robots, N = 30, in delay mode with the delay compensation and a bounded first solve (issue 11).
+TEST(Experiments, TeamOfEightCarriesAtTheCommandedSpeedInDelayMode) { ExpectCarriesAtTheCommandedSpeed("team8"); }
 // The walking gaits that hold the actuator limits (issue 10 item 3; the others do not yet: README).
 TEST(Experiments, TrotCarriesAtTheCommandedSpeedWithinTheActuatorLimits) {
   ExpectCarriesAtTheCommandedSpeed("trot", true);

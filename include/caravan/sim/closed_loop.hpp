@@ -37,6 +37,11 @@ class ClosedLoop {
 
  private:
   void SetTargets(const MpcPlan& plan);
+  const TeamInput& StandingOnStanceFeet(const TeamInput& u0);
+  /// Delay compensation: the measured state rolled forward over [t, t + d] with the plan in force
+  /// (its zero-order hold, the plant's gait, lever arms from the plant's feet, a foot touching down
+  /// in the window at its target), in predicted_ and predicted_feet_.
+  const TeamState& PredictState(const MpcPlan& plan, const TeamState& measured, double t, double d);
   /// Raises each robot's joint-torque peak with the plant's current step (RunSummary::joint_torque_peak).
   void AccumulateJointTorques(std::vector<RunSummary::JointTorquePeak>& peaks) const;
   /// Sends the scenario's commands and gait changes that are due at `time` (Mpc::SetCommand,
@@ -56,6 +61,11 @@ class ClosedLoop {
   std::unique_ptr<Plant> plant_;
   MpcPlan delayed_active_;   ///< delay mode: the plan in force
   MpcPlan delayed_pending_;  ///< delay mode: the plan waiting for its solve time to elapse
+  TeamInput pre_plan_;       ///< delay mode: the standing input before the first plan, on the stance feet
+  TeamState predicted_, predicted_next_;  ///< delay compensation: the state one expected delay ahead
+  TeamInput predicted_input_;             ///< delay compensation: the plan's input with measured lever arms
+  TeamContacts predicted_contacts_;       ///< delay compensation: the plant gait's flags over a sub-step
+  std::vector<std::array<Vec3, kNumFeet>> predicted_feet_;  ///< delay compensation: the feet at the plan's start
   std::vector<double> solve_ms_;
   std::vector<double> plan_costs_;  ///< cost of each MPC step's plan, for the median
   /// The plant's state as the controller measures it: the payload at its frame's origin O.

@@ -64,6 +64,15 @@ struct SimulationConfig {
     std::string source = "model";
     double fixed_ms = 0.5;          ///< [ms] per MPC step
     double per_iteration_ms = 1.0;  ///< [ms] per SQP iteration (about 2 robots, N = 15 on the project's VM)
+    /// "delayed": the first (cold) solve is delayed like every other, the robots holding their standing
+    /// input meanwhile; "before_start": it is computed before t = 0, as a controller that is ready
+    /// before the robots start (its plan is applied at t = 0; every later one is delayed).
+    std::string first_solve = "delayed";
+    /// Delay compensation: each solve (after the first) plans from the state predicted at the end of
+    /// the expected solve time (the last step's delay), rolled forward from the measurement with the
+    /// plan in force, and its plan starts there; without it a plan starts at the measurement's time and
+    /// is applied that much late.
+    bool compensate = false;
     /// The delay of one MPC step [ms], given its measured wall time and its SQP iterations.
     double DelayMs(double wall_ms, int iterations) const {
       return source == "wall_clock" ? wall_ms : fixed_ms + per_iteration_ms * iterations;
@@ -132,7 +141,7 @@ struct PlantStepView {
 
 /// What an observer sees after every MPC step.
 struct MpcStepView {
-  double time;           ///< plan time t0 [s]
+  double time;           ///< plan time t0 [s] (with delay compensation: the measurement's time plus the expected delay)
   /// The plan just made.
   const MpcPlan& plan;
   /// Its statistics.
