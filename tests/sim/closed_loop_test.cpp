@@ -85,6 +85,22 @@ TEST(ClosedLoop, AllocatesNothingPerStepOnceWarm) {
   EXPECT_EQ(counter.Allocations(), 0) << "allocations between t = 0.2 s and the end of the run";
 }
 
+// The same in delay mode with the delay compensation (its prediction and the plans' hand-over).
+TEST(ClosedLoop, DelayCompensationAllocatesNothingPerStepOnceWarm) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
+  SimulationConfig c = TwoLaikagos();
+  c.commands = {CommandSegment{0.0, VelocityCommand{0.3, 0.0, 0.0}}};
+  c.delay_by_solve_time = true;
+  c.solve_time.fixed_ms = 20.0;
+  c.solve_time.compensate = true;
+  c.solve_time.first_solve = "before_start";
+  ClosedLoop loop(c);
+  CountFrom counter(0.2);
+  const RunSummary s = loop.Run(&counter);
+  EXPECT_EQ(s.outcome, RunOutcome::kCompleted);
+  EXPECT_EQ(counter.Allocations(), 0) << "allocations between t = 0.2 s and the end of the run";
+}
+
 TEST(ClosedLoop, ModelMismatchReachesOnlyThePlant) {
   SimulationConfig c = TwoLaikagos(Gait::Stand());
   c.mismatch.payload_mass = 1.25 * c.team.payload.mass;
