@@ -105,6 +105,9 @@ target_compile_definitions(caravan_model PRIVATE CARAVAN_SOURCE_DATA_DIR="${PROJ
                            CARAVAN_INSTALL_PREFIX_DATADIR="${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/caravan")
 target_link_libraries(caravan_model PRIVATE ${CMAKE_DL_LIBS})
 target_link_libraries(caravan_sim PUBLIC mujoco::mujoco)
+# The stage workers of OcpSettings::threads.
+find_package(Threads REQUIRED)
+target_link_libraries(caravan_ocp PUBLIC Threads::Threads)
 add_library(caravan INTERFACE)
 add_library(caravan::caravan ALIAS caravan)
 foreach(module ${CARAVAN_MODULES})

@@ -562,6 +562,7 @@ PYBIND11_MODULE(_caravan, m) {
       .def_readwrite("weights", &OcpSettings::weights)
       .def_readwrite("constraints", &OcpSettings::constraints)
       .def_readwrite("reference_leash", &OcpSettings::reference_leash, "[m]")
+      .def_readwrite("threads", &OcpSettings::threads, "threads evaluating the stages (1: none started)")
       .def_readwrite("ditch_margin", &OcpSettings::ditch_margin, "[m]")
       .def(
           "penalty",

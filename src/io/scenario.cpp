@@ -759,6 +759,8 @@ void FillMpc(Table<SimulationConfig>& t) {
   t.Field("rate", kPositive, AT(mpc_rate), "Hz", "MPC updates per second, at most plant_rate");
   t.Field("horizon", Int<int>(1, kMaxHorizon), AT(mpc.ocp.horizon), "", "shooting intervals N");
   t.Field("dt", kPositive, AT(mpc.ocp.dt), "s", "shooting interval");
+  t.Field("threads", Int<int>(1, 64), AT(mpc.ocp.threads), "",
+          "threads that evaluate the stages' derivatives in parallel (the caller included; results do not depend on it)");
   t.Field("mu", kPositive, AT(mpc.ocp.mu), "", "friction coefficient of (10)");
   t.Field("friction_model", kFrictionModel, AT(mpc.ocp.friction_model), "",
           "(10) as the paper's 4-face pyramid (corners up to 41 % outside the plant's cone) or 8 faces inside the cone");

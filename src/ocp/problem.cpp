@@ -249,6 +249,13 @@ void OcpProblem::Setup(const TeamDescription& team, const Terrain& terrain, cons
   model_.Setup(team, terrain, settings);
   schedule_.Resize(model_);
   ws_.Resize(model_);
+  const int workers = std::max(0, settings.threads - 1);
+  if (!pool_ || pool_->threads() != workers + 1) {
+    pool_ = workers > 0 ? std::make_shared<StagePool>(workers) : nullptr;
+  }
+  worker_ws_.resize(Z(workers));
+  for (StageWorkspace& ws : worker_ws_) ws.Resize(model_);
+  stage_cost_.assign(Z(horizon() + 1), 0.0);
 }
 
 void OcpProblem::AllocateIterate(OcpIterate& it) const {
@@ -417,11 +424,24 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
   const int N = horizon();
   qp.x0.setZero();
   double cost = 0.0;
-  for (int k = 0; k <= N; ++k) {
-    ZeroCostBlocks(qp, k, N);
-    cost += StageCost(model_, schedule_, it, k, ws_, &qp);
-    if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws_, qp);
+  if (!pool_) {
+    for (int k = 0; k <= N; ++k) {
+      ZeroCostBlocks(qp, k, N);
+      cost += StageCost(model_, schedule_, it, k, ws_, &qp);
+      if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws_, qp);
+    }
+    return cost;
   }
+  // Each stage writes only its own blocks of qp and its own cost entry; the sum below runs in stage
+  // order, as the loop above, so the result is the same for any number of threads.
+  auto stage = [&](int k, int worker) {
+    StageWorkspace& ws = worker == 0 ? ws_ : worker_ws_[Z(worker - 1)];
+    ZeroCostBlocks(qp, k, N);
+    stage_cost_[Z(k)] = StageCost(model_, schedule_, it, k, ws, &qp);
+    if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws, qp);
+  };
+  pool_->Run(N + 1, stage);
+  for (int k = 0; k <= N; ++k) cost += stage_cost_[Z(k)];
   return cost;
 }
 

@@ -31,6 +31,7 @@ const char* ToString(PenaltyFamily family) {
 
 std::string OcpSettings::Validate() const {
   if (horizon < 1) return "mpc.horizon must be at least 1";
+  if (threads < 1 || threads > 64) return "mpc.threads must be in [1, 64]";
   if (!(dt > 0.0) || !std::isfinite(dt)) return "mpc.dt must be positive";
   if (!(mu > 0.0) || !std::isfinite(mu)) return "mpc.mu must be positive";
   if (friction_model != FrictionModel::kPyramid && friction_model != FrictionModel::kInnerOctagon) {

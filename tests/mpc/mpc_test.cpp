@@ -401,6 +401,58 @@ TEST(Mpc, StepAllocatesNothingAfterWarmUp) {
   EXPECT_EQ(allocations, 0);
 }
 
+// With the stages' derivatives shared out over two threads (OcpSettings::threads) the plans are the
+// same, bit for bit, as with one: each stage writes its own blocks and the cost is summed in order.
+TEST(Mpc, TwoThreadsGiveTheSamePlansAsOne) {
+  Loop l = StandingTeam(3, Gait::Trot());
+  MpcSettings one, two;
+  two.ocp.threads = 2;
+  Mpc a(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}}, one);
+  Mpc b(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}}, two);
+  TeamState x = l.x;
+  Feet feet = l.feet;
+  for (int step = 0; step < 12; ++step) {
+    SCOPED_TRACE(step);
+    const MpcPlan& pa = a.Step(step / 30.0, x, feet);
+    const MpcPlan& pb = b.Step(step / 30.0, x, feet);
+    ASSERT_EQ(a.stats().cost, b.stats().cost);
+    ASSERT_EQ(a.stats().iterations, b.stats().iterations);
+    for (size_t k = 0; k < pa.u.size(); ++k) {
+      for (size_t i = 0; i < pa.u[k].size(); ++i) {
+        for (size_t f = 0; f < kNumFeet; ++f) ASSERT_EQ(pa.u[k][i].f_W[f], pb.u[k][i].f_W[f]) << k << " " << i;
+        ASSERT_EQ(pa.u[k][i].f_h, pb.u[k][i].f_h);
+        ASSERT_EQ(pa.u[k][i].tau_h, pb.u[k][i].tau_h);
+      }
+    }
+    for (size_t k = 0; k < pa.x.size(); ++k) {
+      for (size_t body = 0; body < pa.x[k].size(); ++body) ASSERT_EQ(pa.x[k][body].p, pb.x[k][body].p);
+    }
+    Advance(l, pa, x, feet);
+  }
+}
+
+TEST(Mpc, StepWithTwoThreadsAllocatesNothingAfterWarmUp) {
+  CARAVAN_REQUIRE_ALLOCATION_COUNTING();
+  Loop l = StandingTeam(2, Gait::Trot());
+  MpcSettings settings;
+  settings.ocp.threads = 2;
+  Mpc mpc(l.team, Terrain{}, l.gaits, {{0.0, {0.3, 0.0, 0.0}}}, settings);
+  TeamState x = l.x;
+  Feet feet = l.feet;
+  for (int step = 0; step < 3; ++step) Advance(l, mpc.Step(step / 30.0, x, feet), x, feet);
+  long allocations = 0;
+  for (int step = 3; step < 6; ++step) {
+    const MpcPlan* plan = nullptr;
+    {
+      testing::AllocationCounter counter;  // the workers' allocations are counted too (one counter)
+      plan = &mpc.Step(step / 30.0, x, feet);
+      allocations += counter.count();
+    }
+    Advance(l, *plan, x, feet);
+  }
+  EXPECT_EQ(allocations, 0);
+}
+
 // The capture-point foothold references (both velocity sources) keep Step allocation-free.
 TEST(Mpc, StepWithCapturePointFootholdsAllocatesNothingAfterWarmUp) {
   CARAVAN_REQUIRE_ALLOCATION_COUNTING();

@@ -11,12 +11,14 @@
 /// Tangent layout of a stage: state [payload 12 | robot i: body 12, feet 4 x 2]; input per robot
 /// [f_LF..f_RH 4 x 3 | landing (x, y) 4 x 2 | f_h 3 | tau_h 3].
 #include <array>
+#include <memory>
 #include <utility>
 #include <vector>
 
 #include "caravan/gait/gait.hpp"
 #include "caravan/model/dynamics.hpp"
 #include "caravan/ocp/settings.hpp"
+#include "caravan/ocp/stage_pool.hpp"
 #include "caravan/ocp/term.hpp"
 #include "caravan/qp/ocp_qp.hpp"
 #include "caravan/terrain/terrain.hpp"
@@ -183,7 +185,9 @@ class OcpProblem {
 
   /// Exact roll-out of the foot states from stage 0 (the landing map); keeps (6) and (7) exact.
   void RollOutFeet(OcpIterate& it) const;
-  /// Builds the QP at `it` (Gauss-Newton Hessians; x_0 is fixed, qp.x0 = 0). Returns the cost.
+  /// Builds the QP at `it` (Gauss-Newton Hessians; x_0 is fixed, qp.x0 = 0). Returns the cost. With
+  /// settings().threads > 1 the stages are shared out over the problem's StagePool (copies of the
+  /// problem share it: do not linearize two copies at once).
   double Linearize(const OcpIterate& it, OcpQp& qp);
   /// Rebuilds the cost blocks (Q, q, R, S, r) of `qp`, linearized at `it`, with the inequality rows
   /// that the QP step `step` predicts active: a row inactive at `it` (h <= -eps) whose linear
@@ -221,6 +225,9 @@ class OcpProblem {
   OcpModel model_;
   OcpSchedule schedule_;
   StageWorkspace ws_;
+  std::shared_ptr<StagePool> pool_;          ///< settings.threads > 1: the other threads
+  std::vector<StageWorkspace> worker_ws_;    ///< [worker - 1]: their scratch
+  std::vector<double> stage_cost_;           ///< [k <= N]: summed in stage order
 };
 
 /// The inequality family a constraint kind reports, or kCount for the equality kinds.

@@ -127,6 +127,10 @@ struct OcpSettings {
   ConstraintSwitches constraints;
   /// Cap on how far the payload reference may run ahead of the measured payload [m]; <= 0: no cap.
   double reference_leash = 0.3;
+  /// Threads that evaluate the stages of a linearization (derivatives and cost blocks) in parallel,
+  /// the caller included; 1: none started. Results do not depend on it (each stage writes its own
+  /// blocks; the cost is summed in stage order). Scenario key mpc.threads.
+  int threads = 1;
   /// (11) keeps stance feet this much farther from every ditch than its half width [m] (not in the
   /// paper): room for a real foot's landing error and the rolling of its sphere in stance.
   double ditch_margin = 0.0;
