@@ -39,13 +39,14 @@ struct WarmLoop {
   double t = 0.0;
 };
 
-WarmLoop MakeWarmLoop(int robots, int horizon) {
+WarmLoop MakeWarmLoop(int robots, int horizon, int threads = 1) {
   WarmLoop w;
   const TeamDescription team = BenchTeam(robots);
   std::vector<GaitSchedule> gaits;
   for (int i = 0; i < robots; ++i) gaits.emplace_back(Gait::Trot(), 0.5 * i);
   MpcSettings settings;
   settings.ocp.horizon = horizon;
+  settings.ocp.threads = threads;
   w.mpc = std::make_unique<Mpc>(team, Terrain{}, gaits, CommandSchedule{{0.0, {0.3, 0.0, 0.0}}}, settings);
   TeamInput u;
   NominalStandingState(team, Vec3(0, 0, 0.69), 0.0, w.x, u);
@@ -64,9 +65,10 @@ WarmLoop MakeWarmLoop(int robots, int horizon) {
   return w;
 }
 
-void MpcStep(benchmark::State& state) {
+// One MPC step with OcpSettings::threads = `threads`.
+void MpcStepWith(benchmark::State& state, int threads) {
   const int robots = static_cast<int>(state.range(0)), horizon = static_cast<int>(state.range(1));
-  WarmLoop w = MakeWarmLoop(robots, horizon);
+  WarmLoop w = MakeWarmLoop(robots, horizon, threads);
   const TeamDescription& team = w.mpc->team();
   TeamState xn(w.x.size());
   double deriv = 0.0, qp = 0.0, ls = 0.0, extra = 0.0, over = 0.0, refinements = 0.0;
@@ -97,6 +99,9 @@ void MpcStep(benchmark::State& state) {
   state.counters["over_tolerance"] = over / n;  // fraction of the steps
 }
 
+void MpcStep(benchmark::State& state) { MpcStepWith(state, 1); }
+void MpcStepThreads(benchmark::State& state) { MpcStepWith(state, static_cast<int>(state.range(2))); }
+
 template <class Solver>
 void QpOnly(benchmark::State& state) {
   const int robots = static_cast<int>(state.range(0)), horizon = static_cast<int>(state.range(1));
@@ -115,7 +120,7 @@ void QpOnly(benchmark::State& state) {
 
 void Args(benchmark::internal::Benchmark* b) {
   b->ArgNames({"robots", "horizon"})->Unit(benchmark::kMillisecond);
-  for (int r : {1, 2, 3, 4, 8}) {
+  for (int r : {1, 2, 3, 4, 6, 8}) {
     for (int n : {15, 20, 30}) b->Args({r, n});
   }
 }
@@ -129,6 +134,17 @@ void SmallTeamArgs(benchmark::internal::Benchmark* b) {
 }
 
 BENCHMARK(MpcStep)->Apply(Args);
+// The derivatives' stages over 1 and 2 threads (OcpSettings::threads), wall time (the workers' CPU
+// time is not the benchmark thread's).
+void ThreadArgs(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"robots", "horizon", "threads"})->Unit(benchmark::kMillisecond)->UseRealTime();
+  for (int r : {1, 2, 3, 4, 6, 8}) {
+    for (int n : {15, 30}) {
+      for (int t : {1, 2}) b->Args({r, n, t});
+    }
+  }
+}
+BENCHMARK(MpcStepThreads)->Apply(ThreadArgs);
 BENCHMARK(QpOnly<RiccatiSolver>)->Name("QpRiccati")->Apply(Args);
 BENCHMARK(QpOnly<SparseKktSolver>)->Name("QpSparseKkt")->Apply(SmallTeamArgs);
 
