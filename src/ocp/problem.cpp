@@ -339,7 +339,7 @@ double StageCost(const OcpModel& model, const OcpSchedule& schedule, const OcpIt
 }
 
 void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,
-                       StageWorkspace& ws, OcpQp& qp) {
+                       StageWorkspace& ws, OcpQp& qp, bool zero_all) {
   const int R = model.num_robots();
   const TeamDescription& team_ = model.team;
   const Terrain& terrain_ = model.terrain;
@@ -349,8 +349,14 @@ void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const
   auto& A = qp.A[Z(k)];
   auto& B = qp.B[Z(k)];
   auto& b = qp.b[Z(k)];
-  A.setZero();
-  B.setZero();
+  // Every block that may be nonzero (OcpProblem::FillStructure) is written below, the ones that
+  // depend on the contact schedule in both cases (the other case zeroed); the rest of A and B, once
+  // zero (zero_all), is never written, so a QP linearized before need not be zeroed again (for eight
+  // robots A and B are 40 % of a linearization's memory traffic).
+  if (zero_all) {
+    A.setZero();
+    B.setZero();
+  }
   // Payload rows.
   A.block<12, 12>(0, 0) = ws.jac.dx0_dx0;
   for (int i = 1; i <= R; ++i) {
@@ -379,14 +385,18 @@ void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const
         const auto Jr = J.middleCols<3>(InputFootIndex(f));
         A.block<12, 2>(ox, RobotFootStateOffset(i, f)) = Jr * FootTangent(tp);
         A.block<12, 3>(ox, ox + kTangentP) -= Jr;
+      } else {
+        A.block<12, 2>(ox, RobotFootStateOffset(i, f)).setZero();
       }
       // Foot state: identity unless the foot touches down at k+1, then the landing input.
       const bool touchdown = !s[Z(f)] && contacts_[Z(k + 1)][Z(i - 1)][Z(f)];
       const int of = RobotFootStateOffset(i, f);
       if (touchdown) {
         B.block<2, 2>(of, ou + kOcpLanding + 2 * f).setIdentity();
+        A.block<2, 2>(of, of).setZero();
       } else {
         A.block<2, 2>(of, of).setIdentity();
+        B.block<2, 2>(of, ou + kOcpLanding + 2 * f).setZero();
       }
     }
     B.block<12, 3>(ox, ou + kOcpHandForce) = J.middleCols<3>(kInputHandForceIndex);
@@ -424,11 +434,15 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
   const int N = horizon();
   qp.x0.setZero();
   double cost = 0.0;
+  // A and B of the QP this problem linearized last are zero outside the blocks LinearizeDynamics
+  // writes; any other QP is zeroed first.
+  const bool zero_all = &qp != last_qp_;
+  last_qp_ = &qp;
   if (!pool_) {
     for (int k = 0; k <= N; ++k) {
       ZeroCostBlocks(qp, k, N);
       cost += StageCost(model_, schedule_, it, k, ws_, &qp);
-      if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws_, qp);
+      if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws_, qp, zero_all);
     }
     return cost;
   }
@@ -438,7 +452,7 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
     StageWorkspace& ws = worker == 0 ? ws_ : worker_ws_[Z(worker - 1)];
     ZeroCostBlocks(qp, k, N);
     stage_cost_[Z(k)] = StageCost(model_, schedule_, it, k, ws, &qp);
-    if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws, qp);
+    if (k < N) LinearizeDynamics(model_, schedule_, it, k, ws, qp, zero_all);
   };
   pool_->Run(N + 1, stage);
   for (int k = 0; k <= N; ++k) cost += stage_cost_[Z(k)];

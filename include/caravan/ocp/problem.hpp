@@ -138,8 +138,10 @@ double StageCost(const OcpModel& model, const OcpSchedule& schedule, const OcpIt
 void EvaluateTerms(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,
                    StageWorkspace& ws, ResidualSink& sink);
 /// Dynamics of stage k < N linearized into qp's A_k, B_k, b_k (the defect f(x_k, u_k) - x_{k+1}).
+/// `zero_all` false: A_k and B_k are known to be zero outside the blocks this writes (a QP this
+/// function wrote before), which are then not zeroed again.
 void LinearizeDynamics(const OcpModel& model, const OcpSchedule& schedule, const OcpIterate& it, int k,
-                       StageWorkspace& ws, OcpQp& qp);
+                       StageWorkspace& ws, OcpQp& qp, bool zero_all = true);
 
 /// The multiple-shooting problem: a model, the step's schedule and one worker's workspace.
 class OcpProblem {
@@ -228,6 +230,7 @@ class OcpProblem {
   std::shared_ptr<StagePool> pool_;          ///< settings.threads > 1: the other threads
   std::vector<StageWorkspace> worker_ws_;    ///< [worker - 1]: their scratch
   std::vector<double> stage_cost_;           ///< [k <= N]: summed in stage order
+  const OcpQp* last_qp_ = nullptr;           ///< the QP Linearize wrote last (its A, B need no zeroing)
 };
 
 /// The inequality family a constraint kind reports, or kCount for the equality kinds.
