@@ -1,7 +1,7 @@
 // The Riccati back-end's decoupled-input elimination on the QPs the controller really builds: a
 // trotting team whose swing feet (forces and landing inputs) change from stage to stage and from
-// step to step. The elimination must find them and give the solution of the all-coupled recursion
-// and of the sparse KKT reference.
+// step to step. The elimination must find exactly the inputs the contact schedule leaves decoupled
+// and give the solution of the all-coupled recursion and of the sparse KKT reference.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -51,11 +51,37 @@ Diff Compare(const OcpQp& qp, const OcpQpSolution& a, const OcpQpSolution& b) {
   return d;
 }
 
+// The inputs of the controller's QP that the contact schedule leaves decoupled (their B column, S row
+// and R off-diagonals exactly zero, R_jj > 0), from the plan's contact flags s_{k,f} alone: a foot in
+// swing at stage k contributes its 3 forces (they act on nothing), and every landing input (2 per
+// foot) except that of a touchdown at k + 1 (which sets the foot state) acts on nothing either; the
+// stance forces and the hand wrench act on the bodies.
+int DecoupledInputsOfTheSchedule(const MpcPlan& plan) {
+  int n = 0;
+  for (size_t k = 0; k + 1 < plan.contacts.size(); ++k) {
+    for (size_t i = 0; i < plan.contacts[k].size(); ++i) {
+      for (int f = 0; f < kNumFeet; ++f) {
+        const bool stance = plan.contacts[k][i][static_cast<size_t>(f)];
+        const bool touchdown = !stance && plan.contacts[k + 1][i][static_cast<size_t>(f)];
+        if (!stance) n += 3;
+        if (!touchdown) n += 2;
+      }
+    }
+  }
+  return n;
+}
+
 TEST(RiccatiRealQp, EliminationOnTrottingTeamQpsMatchesTheAllCoupledRecursionAndSparseKkt) {
   const int robots = 2;
   const TeamDescription team = testing::BeamTeam(robots);
+  // A 0.4 s trot (12 stages of 1/30 s) under the 15-stage horizon, so that the number of swing
+  // stages in the horizon changes from step to step; its phases put every liftoff and touchdown
+  // 0.4 or 0.6 of a stage away from the grid. (Trot()'s 0.5 s is the horizon's length, which holds
+  // that number constant, and puts the events on the grid, where whether a sample falls before or
+  // after an event is decided by rounding: builds with and without fused multiply-adds get
+  // different schedules there.)
   std::vector<GaitSchedule> gaits;
-  for (int i = 0; i < robots; ++i) gaits.emplace_back(Gait::Trot(), 0.5 * i);
+  for (int i = 0; i < robots; ++i) gaits.emplace_back(Gait::Trot(0.4, 0.6), 0.05 + 0.5 * i);
   TeamState x;
   Feet feet;
   testing::StandingMeasurement(team, 0.0, 0.0, x, feet);
@@ -84,9 +110,8 @@ TEST(RiccatiRealQp, EliminationOnTrottingTeamQpsMatchesTheAllCoupledRecursionAnd
     ASSERT_TRUE(Succeeded(riccati.Solve(qp, a)));
     ASSERT_TRUE(Succeeded(reference.Solve(qp, ref)));
     ASSERT_TRUE(Succeeded(kkt.Solve(qp, b)));
-    // A trot keeps two feet of each robot in swing: 2 x 3 forces, and most landing inputs.
-    EXPECT_GE(riccati.last_decoupled_inputs(), qp.dims.horizon() * robots * 6);
     const int decoupled_here = riccati.last_decoupled_inputs();
+    EXPECT_EQ(decoupled_here, DecoupledInputsOfTheSchedule(plan));
     counts.insert(decoupled_here);
     for (const auto& [name, other] : {std::pair{"all coupled", &ref}, std::pair{"sparse KKT", &b}}) {
       SCOPED_TRACE(name);
@@ -126,7 +151,7 @@ TEST(RiccatiRealQp, EliminationOnTrottingTeamQpsMatchesTheAllCoupledRecursionAnd
     x = xn;
     for (size_t i = 0; i < feet.size(); ++i) feet[i] = plan.feet_W[1][i];
   }
-  EXPECT_GT(counts.size(), 1u);  // the decoupled set follows the contact schedule
+  EXPECT_GT(counts.size(), 1u);  // the schedule, and with it the decoupled set, changed
 }
 
 }  // namespace
