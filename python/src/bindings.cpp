@@ -598,6 +598,7 @@ PYBIND11_MODULE(_caravan, m) {
       .def_readwrite("constraint_tolerance", &SqpSettings::constraint_tolerance)
       .def_readwrite("qp_backend", &SqpSettings::qp_backend, "'riccati' or 'sparse_kkt'")
       .def_readwrite("rti_line_search", &SqpSettings::rti_line_search)
+      .def_readwrite("first_line_search", &SqpSettings::first_line_search)
       .def_readwrite("max_extra_iterations", &SqpSettings::max_extra_iterations)
       .def_readwrite("active_set_refinements", &SqpSettings::active_set_refinements)
       .def("validate", &SqpSettings::Validate);

@@ -694,6 +694,8 @@ void FillSqp(Table<SqpSettings>& t) {
   t.Field("max_backtracks", Int<int>(0, 100), AT(max_backtracks), "", "line-search steps before giving up");
   t.Field("qp_backend", OneOf({"riccati", "sparse_kkt"}, "back-end"), AT(qp_backend), "", "the QP solver");
   t.Field("rti_line_search", kBool, AT(rti_line_search), "", "line search after the first solve too");
+  t.Field("first_line_search", kBool, AT(first_line_search), "",
+          "line search in the first (cold) solve; false with max_iterations_first: 1 bounds it to one full step");
   t.Field("max_extra_iterations", Int<int>(0, kMaxIterations), AT(max_extra_iterations), "",
           "further iterations, with the line search, while the plan is over a tolerance (0: none)");
   t.Field("active_set_refinements", Int<int>(0, kMaxIterations), AT(active_set_refinements), "",

@@ -413,7 +413,7 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   p.backup = p.it;  // no allocation: same shapes
 
   const int iters = cold ? p.settings.sqp.max_iterations_first : p.settings.sqp.max_iterations;
-  const SqpStats s = p.sqp.Solve(ocp, p.it, iters, cold || p.settings.sqp.rti_line_search);
+  const SqpStats s = p.sqp.Solve(ocp, p.it, iters, cold ? p.settings.sqp.first_line_search : p.settings.sqp.rti_line_search);
   stats_.status = s.status;
   stats_.iterations = s.iterations;
   stats_.cost = s.cost;

@@ -226,6 +226,29 @@ TEST(Experiments, CrawlCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommanded
 TEST(Experiments, PronkCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("pronk"); }
 TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team3"); }
 TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeed) { ExpectCarriesAtTheCommandedSpeed("team4"); }
+// team8's bounded first solve (issue 11): one SQP iteration, the full QP step, one QP solve -- what
+// lets delay mode run it in about one iteration's time. With the line search the same iteration
+// rejects the full step and re-solves (refinements) or backtracks, at two to three times the cost.
+TEST(Experiments, TeamOfEightFirstSolveIsOneFullStep) {
+  for (bool line_search : {false, true}) {
+    SCOPED_TRACE(line_search);
+    Scenario s = Shipped("team8");
+    ASSERT_FALSE(s.config.mpc.sqp.first_line_search);
+    s.config.mpc.sqp.first_line_search = line_search;
+    s.config.duration = 0.001;  // the first MPC step only
+    ClosedLoop loop(s.config);
+    loop.Run();
+    const MpcStats& st = loop.mpc().stats();
+    EXPECT_EQ(st.iterations, 1);
+    if (!line_search) {
+      EXPECT_EQ(st.line_search_alpha, 1.0);
+      EXPECT_EQ(st.refinements, 0);
+    } else {
+      EXPECT_TRUE(st.line_search_alpha < 1.0 || st.refinements > 0) << st.line_search_alpha;
+    }
+  }
+}
+
 // Eight robots, N = 30, in delay mode with the delay compensation and a bounded first solve (issue 11).
 TEST(Experiments, TeamOfEightCarriesAtTheCommandedSpeedInDelayMode) { ExpectCarriesAtTheCommandedSpeed("team8"); }
 // The walking gaits that hold the actuator limits (issue 10 item 3; the others do not yet: README).

@@ -73,8 +73,14 @@ struct SqpSettings {
   /// iteration per step, the Gauss-Newton model cannot see penalties that are inactive at the
   /// linearization point, Armijo backtracking then stalls the plan (measured: alpha ~ 1e-3 on a
   /// crawl), while full steps are corrected by the next step's linearization. The first (cold) solve
-  /// always uses the line search.
+  /// uses the line search unless `first_line_search` is false.
   bool rti_line_search = false;
+  /// Line search in the first (cold) solve. False, with `max_iterations_first = 1` (and no extra
+  /// iterations), bounds the first solve to one SQP iteration with the full step, as a real-time
+  /// iteration: what delay mode needs from a team whose converged first solve takes longer than the
+  /// gait can wait (scenarios/team8.yaml: one iteration with the line search takes 83 ms on the
+  /// project's VM -- its full step is rejected, refined and backtracked -- and 30 ms without).
+  bool first_line_search = true;
   /// When the iterations above end with the plan over tolerance, up to this many further iterations
   /// are run, each with a backtracking search that accepts a step decreasing the merit (Armijo) or
   /// at least halving the worst excess over the tolerances (ConstraintTolerances::Excess): the
