@@ -339,10 +339,10 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       if (estimator_ && disturbance_) disturbance_->SetPayloadMass(estimator_->estimate().mass);
       if (disturbance_) mpc_->SetExternalForces(disturbance_->estimate());
       const TeamState& measured = Measured();
-      // Delay compensation: the plan starts at the first instant of the MPC grid (its plant row) at or after the
-      // time this solve is expected to be done (the last step's delay; the solve was started that
-      // much ahead of it), from the state the plan in force will have taken the team to by then; the
-      // plan in force stays until that instant.
+      // Delay compensation: the plan starts at the first instant of the MPC grid (its plant row) at or
+      // after the time this solve is expected to be done (the last step's delay; the solve was started
+      // that much ahead of it), from the state the plan in force will have taken the team to by then;
+      // the plan in force stays until that instant.
       double t_plan = t;
       const TeamState* x_plan = &measured;
       const bool compensated = delay && config_.solve_time.compensate && active && expected_delay > 0.0;
