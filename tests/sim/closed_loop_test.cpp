@@ -42,6 +42,15 @@ std::string Outcome(const RunSummary& s) {
   return out;
 }
 
+// The standing input the loop holds before its first plan (InitialTeamState's).
+TeamInput StandingInput(const SimulationConfig& c) {
+  TeamState x;
+  std::vector<std::array<Vec3, kNumFeet>> feet;
+  TeamInput u0;
+  InitialTeamState(c, x, feet, u0);
+  return u0;
+}
+
 class CountFrom final : public RunObserver {
  public:
   explicit CountFrom(double t0) : t0_(t0) {}
@@ -115,10 +124,7 @@ TEST(ClosedLoop, DelayModeHoldsTheStandingInputUntilTheFirstPlanIsReady) {
   SimulationConfig c = TwoLaikagos(Gait::Stand());
   c.delay_by_solve_time = true;
   c.duration = 0.3;
-  TeamState x;
-  std::vector<std::array<Vec3, kNumFeet>> feet;
-  TeamInput u0;
-  InitialTeamState(c, x, feet, u0);
+  const TeamInput u0 = StandingInput(c);
   class FirstRow final : public RunObserver {
    public:
     void OnPlantStep(const PlantStepView& v) override {
@@ -144,10 +150,7 @@ TEST(ClosedLoop, DelayModeBeforeTheFirstPlanLoadsOnlyTheStanceFeet) {
   c.delay_by_solve_time = true;
   c.solve_time.fixed_ms = 150.0;  // a long first solve: it spans the start of a swing phase
   c.duration = 0.12;               // the whole run before the first plan (the team would tip soon after)
-  TeamState x;
-  std::vector<std::array<Vec3, kNumFeet>> feet;
-  TeamInput u0;
-  InitialTeamState(c, x, feet, u0);
+  const TeamInput u0 = StandingInput(c);
   class BeforeFirstPlan final : public RunObserver {
    public:
     explicit BeforeFirstPlan(const TeamInput& u0) : u0_(u0) {}
