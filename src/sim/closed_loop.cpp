@@ -294,6 +294,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
   double next_mpc_time = 0.0;
   const MpcPlan* active = nullptr;
   bool pending = false;
+  const bool first_before_start = config_.solve_time.first_solve == "before_start";
   double expected_delay = 0.0;  // delay compensation: the last step's delay [s]
   double last_plan_time = -std::numeric_limits<double>::infinity();
   double pending_time = 0.0;
@@ -376,7 +377,7 @@ RunSummary ClosedLoop::Run(RunObserver* observer) {
       if (observer) observer->OnMpcStep(MpcStepView{t_plan, plan, stats, ms});
       ++mpc_index;
       next_mpc_time = static_cast<double>(mpc_index) * mpc_period;
-      const bool ready_at_start = mpc_index == 1 && config_.solve_time.first_solve == "before_start";
+      const bool ready_at_start = mpc_index == 1 && first_before_start;
       if (delay && !ready_at_start) {
         delayed_pending_ = plan;
         pending = true;

@@ -51,6 +51,20 @@ TeamInput StandingInput(const SimulationConfig& c) {
   return u0;
 }
 
+// Robot 1's applied hand force at every plant row, and every plan with its iterations (copies: the
+// delay-mode tests compare which plan was in force at each row).
+class PlansInForce final : public RunObserver {
+ public:
+  void OnPlantStep(const PlantStepView& v) override { f_h_.push_back(v.plant.applied()[0].f_h); }
+  void OnMpcStep(const MpcStepView& v) override {
+    plans_.push_back(v.plan);
+    iterations_.push_back(v.stats.iterations);
+  }
+  std::vector<Vec3> f_h_;
+  std::vector<MpcPlan> plans_;
+  std::vector<int> iterations_;
+};
+
 class CountFrom final : public RunObserver {
  public:
   explicit CountFrom(double t0) : t0_(t0) {}
@@ -190,13 +204,7 @@ TEST(ClosedLoop, DelayModeAppliesEveryPlanWhenASolveTakesLongerThanThePeriod) {
   c.solve_time.compensate = true;  // (uncompensated, 50 ms of latency tips the standing team in 0.18 s)
   c.solve_time.per_iteration_ms = 0.0;
   c.duration = 0.5;
-  class Record final : public RunObserver {
-   public:
-    void OnPlantStep(const PlantStepView& v) override { f_h_.push_back(v.plant.applied()[0].f_h); }
-    void OnMpcStep(const MpcStepView& v) override { plans_.push_back(v.plan); }
-    std::vector<Vec3> f_h_;
-    std::vector<MpcPlan> plans_;
-  } r;
+  PlansInForce r;
   const RunSummary s = ClosedLoop(c).Run(&r);
   EXPECT_EQ(s.outcome, RunOutcome::kCompleted) << Outcome(s);
   ASSERT_GE(r.plans_.size(), 8u);
@@ -222,17 +230,7 @@ TEST(ClosedLoop, DelayModeFirstSolveBeforeStartAppliesThePlanAtTimeZero) {
   c.solve_time.fixed_ms = 20.0;
   c.solve_time.first_solve = "before_start";
   c.duration = 0.2;
-  class Record final : public RunObserver {
-   public:
-    void OnPlantStep(const PlantStepView& v) override { f_h_.push_back(v.plant.applied()[0].f_h); }
-    void OnMpcStep(const MpcStepView& v) override {
-      plans_.push_back(v.plan);
-      iterations_.push_back(v.stats.iterations);
-    }
-    std::vector<Vec3> f_h_;
-    std::vector<MpcPlan> plans_;
-    std::vector<int> iterations_;
-  } r;
+  PlansInForce r;
   const RunSummary s = ClosedLoop(c).Run(&r);
   EXPECT_EQ(s.outcome, RunOutcome::kCompleted) << Outcome(s);
   ASSERT_GE(r.plans_.size(), 2u);
