@@ -244,6 +244,7 @@ py::dict StatsToDict(const MpcStats& s) {
   d["over_tolerance"] = s.over_tolerance == ConstraintKind::kCount ? "" : ToString(s.over_tolerance);
   d["extra_iterations"] = s.extra_iterations;
   d["refinements"] = s.refinements;
+  d["proximal_solves"] = s.proximal_solves;
   d["time_total_ms"] = s.time_total_ms;
   d["used_previous_plan"] = s.used_previous_plan;
   d["reinitialized"] = s.reinitialized;
@@ -601,6 +602,8 @@ PYBIND11_MODULE(_caravan, m) {
       .def_readwrite("first_line_search", &SqpSettings::first_line_search)
       .def_readwrite("max_extra_iterations", &SqpSettings::max_extra_iterations)
       .def_readwrite("active_set_refinements", &SqpSettings::active_set_refinements)
+      .def_readwrite("proximal_retries", &SqpSettings::proximal_retries)
+      .def_readwrite("proximal_weight", &SqpSettings::proximal_weight)
       .def("validate", &SqpSettings::Validate);
 
   py::class_<MpcSettings>(m, "MpcSettings")

@@ -181,6 +181,7 @@ std::vector<std::string> MpcColumns(const SimulationConfig& config) {
   cols.emplace_back("extra_iterations");
   cols.emplace_back("over_tolerance");  // the first constraint kind over its tolerance, empty when none
   cols.emplace_back("refinements");     // QP re-solves with a predicted active set
+  cols.emplace_back("proximal_solves");  // QP re-solves with a proximal term after a failed line search
   return cols;
 }
 
@@ -532,6 +533,7 @@ void RunWriter::OnMpcStep(const MpcStepView& view) {
   Put(static_cast<double>(s.extra_iterations));
   PutText(s.over_tolerance == ConstraintKind::kCount ? "" : ToString(s.over_tolerance));
   Put(static_cast<double>(s.refinements));
+  Put(static_cast<double>(s.proximal_solves));
   EndRow(mpc_, mpc_path_, mpc_written_, mpc_failed_);
 }
 

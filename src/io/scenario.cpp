@@ -702,6 +702,9 @@ void FillSqp(Table<SqpSettings>& t) {
           "QP re-solves per iteration with the active set the step predicts (0: none)");
   t.Field("refine_trigger", kNonNegative, AT(refine_trigger), "",
           "re-solve when the step drives an inactive penalty above this fraction of its kind's tolerance");
+  t.Field("proximal_retries", Int<int>(0, 16), AT(proximal_retries), "",
+          "QP re-solves with a proximal term rho |du|^2 after a failed line search, rho growing 100x each (0: none)");
+  t.Field("proximal_weight", kPositive, AT(proximal_weight), "cost/unit^2", "rho of the first proximal re-solve");
   t.Map("tolerance", Of<FillTolerances>(), AT(tolerance), "largest violation per constraint kind of a successful plan");
 }
 

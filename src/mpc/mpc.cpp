@@ -426,6 +426,7 @@ const MpcPlan& Mpc::Step(double time, const TeamState& measured,
   stats_.qp_dense_fallbacks = s.qp_dense_fallbacks;
   stats_.extra_iterations = s.extra_iterations;
   stats_.refinements = s.refinements;
+  stats_.proximal_solves = s.proximal_solves;
   stats_.max_violation = s.max_violation;
   stats_.over_tolerance = s.over_tolerance;
   if (s.status == SqpStatus::kQpFailed || s.status == SqpStatus::kNonFinite) {

@@ -459,6 +459,16 @@ double OcpProblem::Linearize(const OcpIterate& it, OcpQp& qp) {
   return cost;
 }
 
+double OcpProblem::LinearizeCost(const OcpIterate& it, OcpQp& qp) {
+  const int N = horizon();
+  double cost = 0.0;
+  for (int k = 0; k <= N; ++k) {
+    ZeroCostBlocks(qp, k, N);
+    cost += StageCost(model_, schedule_, it, k, ws_, &qp);
+  }
+  return cost;
+}
+
 int OcpProblem::RefineCostModel(const OcpIterate& it, const OcpQpSolution& step, const double* trigger,
                                 OcpQp& qp, double* model_at_step) {
   const int N = horizon();

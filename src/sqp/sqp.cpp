@@ -81,6 +81,8 @@ std::string SqpSettings::Validate() const {
   if (max_extra_iterations < 0) return "mpc.sqp.max_extra_iterations must be >= 0";
   if (active_set_refinements < 0) return "mpc.sqp.active_set_refinements must be >= 0";
   if (!(refine_trigger >= 0.0 && std::isfinite(refine_trigger))) return "mpc.sqp.refine_trigger must be finite and >= 0";
+  if (proximal_retries < 0) return "mpc.sqp.proximal_retries must be >= 0";
+  if (!(proximal_weight > 0.0 && std::isfinite(proximal_weight))) return "mpc.sqp.proximal_weight must be finite and positive";
   for (int k = 0; k < kNumConstraintKinds; ++k) {
     if (!(tolerance.value[static_cast<size_t>(k)] > 0.0)) {
       return std::string("mpc.sqp.tolerance.") + ToString(static_cast<ConstraintKind>(k)) + " must be positive";
@@ -114,6 +116,8 @@ void SqpSolver::Setup(const OcpProblem& problem, const SqpSettings& settings) {
   for (int f = 0; f < kNumPenaltyFamilies; ++f) {
     refine_trigger_[static_cast<size_t>(f)] = settings.refine_trigger * settings.tolerance[KindOf(static_cast<PenaltyFamily>(f))];
   }
+  input_diagonal_.resize(qp_.R.size());
+  for (size_t k = 0; k < qp_.R.size(); ++k) input_diagonal_[k].resize(qp_.R[k].rows());
   best_step_.Resize(problem.dims());
   plain_step_.Resize(problem.dims());
   gradient_q_ = qp_.q;
@@ -179,6 +183,44 @@ void SqpSolver::CountFallbacks(SqpStats& stats) const {
   if (const auto* riccati = dynamic_cast<const RiccatiSolver*>(qp_solver_.get())) {
     stats.qp_dense_fallbacks += riccati->last_dense_fallbacks();
   }
+}
+
+bool SqpSolver::ProximalRetry(OcpProblem& problem, const OcpIterate& it, bool kept_gradient, bool extra, double merit0,
+                              double defect_l1, SqpStats& stats, double* merit, double* l1) {
+  const int N = problem.horizon();
+  // The retries damp the plain Gauss-Newton model: a refined one (RefineStep) is a model about the
+  // predicted active set, whose step need not descend the merit once damped (measured: positive slopes).
+  if (kept_gradient) {
+    const auto t0 = Clock::now();
+    problem.LinearizeCost(it, qp_);
+    stats.time_derivatives_ms += Ms(t0, Clock::now());
+  }
+  for (int k = 0; k < N; ++k) input_diagonal_[static_cast<size_t>(k)] = qp_.R[static_cast<size_t>(k)].diagonal();
+  bool accepted = false;
+  double rho = settings_.proximal_weight;
+  for (int j = 0; j < settings_.proximal_retries && !accepted; ++j, rho *= 100.0) {
+    for (int k = 0; k < N; ++k) qp_.R[static_cast<size_t>(k)].diagonal() = input_diagonal_[static_cast<size_t>(k)].array() + rho;
+    const auto t0 = Clock::now();
+    const QpStatus qs = qp_solver_->Solve(qp_, step_);
+    stats.time_qp_ms += Ms(t0, Clock::now());
+    ++stats.proximal_solves;
+    CountFallbacks(stats);
+    if (!Succeeded(qs)) break;
+    // The proximal term changes the model's Hessian, not the cost's gradient: the slope is the cost's.
+    const double directional = Slope(kept_gradient, N) - nu_ * defect_l1;
+    problem.Retract(it, step_, 1.0, trial_);
+    double mx = 0.0;
+    problem.Defects(trial_, *l1, mx);
+    *merit = problem.Cost(trial_) + nu_ * *l1;
+    if (!std::isfinite(*merit)) continue;
+    accepted = *merit <= merit0 + settings_.armijo * std::min(directional, 0.0);
+    if (!accepted && extra && *l1 <= defect_l1) {  // the extra iterations' filter entry, as in Solve
+      problem.Violations(trial_, trial_violation_.data());
+      accepted = settings_.tolerance.Excess(trial_violation_) <= kFilterDecrease * settings_.tolerance.Excess(stats.max_violation);
+    }
+  }
+  for (int k = 0; k < N; ++k) qp_.R[static_cast<size_t>(k)].diagonal() = input_diagonal_[static_cast<size_t>(k)];
+  return accepted;
 }
 
 SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iterations, bool line_search) {
@@ -298,6 +340,16 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
     }
     stats.time_line_search_ms += Ms(t2, Clock::now());
     stats.iterations = iter + 1;
+    double proximal_l1 = 0.0;
+    if (!accepted && search && settings_.proximal_retries > 0 &&
+        ProximalRetry(problem, it, refined, extra, merit0, defect_l1, stats, &merit, &proximal_l1)) {
+      accepted = true;
+      alpha = 1.0;
+      step_max = 0.0;
+      for (int k = 0; k < N; ++k) step_max = std::max(step_max, step_.u[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
+      for (int k = 0; k <= N; ++k) step_max = std::max(step_max, step_.x[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
+      stats.step_norm = step_max;
+    }
     if (!accepted) {
       if (extra) break;  // the last accepted iterate stands, over tolerance
       stats.status = SqpStatus::kLineSearchFailed;

@@ -249,6 +249,33 @@ TEST(Experiments, TeamOfEightFirstSolveIsOneFullStep) {
   }
 }
 
+// The first solve with the actuator limits on (issue 10): near the optimum the Gauss-Newton step still
+// moves tens of newtons of foot force inside the friction cones (W_f = 1e-8 makes that free) into a
+// leg-torque penalty inactive where it was linearized, and no backtrack of it lowers the merit.
+// Without the Levenberg-Marquardt retries that ends the solve as line_search_failed; with them a
+// damped step is taken and the solve ends converged, at a cost no higher.
+TEST(Experiments, FirstSolveWithTheActuatorLimitsConvergesWhereTheLineSearchAloneFails) {
+  for (const char* name : {"trot", "team3"}) {
+    SCOPED_TRACE(name);
+    MpcStats without, with;
+    for (int retries : {0, SqpSettings{}.proximal_retries}) {
+      Scenario s = Shipped(name);
+      s.config.mpc.ocp.constraints.actuator = true;
+      s.config.mpc.sqp.proximal_retries = retries;
+      s.config.duration = 0.001;  // the first MPC step only
+      ClosedLoop loop(s.config);
+      loop.Run();
+      (retries == 0 ? without : with) = loop.mpc().stats();
+    }
+    EXPECT_EQ(without.status, SqpStatus::kLineSearchFailed);  // what the retries are for
+    EXPECT_EQ(without.proximal_solves, 0);
+    EXPECT_EQ(with.status, SqpStatus::kConverged) << ToString(with.status);
+    EXPECT_GT(with.proximal_solves, 0);
+    EXPECT_EQ(with.over_tolerance, ConstraintKind::kCount);
+    EXPECT_LE(with.cost, without.cost * (1.0 + 1e-9));
+  }
+}
+
 // Eight robots, N = 30, in delay mode with the delay compensation and a bounded first solve (issue 11).
 TEST(Experiments, TeamOfEightCarriesAtTheCommandedSpeedInDelayMode) { ExpectCarriesAtTheCommandedSpeed("team8"); }
 // The walking gaits that hold the actuator limits (issue 10 item 3; the others do not yet: README).

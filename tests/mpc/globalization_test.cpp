@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "caravan/mpc/mpc.hpp"
@@ -144,6 +145,14 @@ TEST(Globalization, InvalidTolerancesAndExtraIterationsAreRejectedByName) {
   s = SqpSettings{};
   s.max_extra_iterations = -1;
   EXPECT_EQ(s.Validate(), "mpc.sqp.max_extra_iterations must be >= 0");
+  s = SqpSettings{};
+  s.proximal_retries = -1;
+  EXPECT_EQ(s.Validate(), "mpc.sqp.proximal_retries must be >= 0");
+  for (double w : {0.0, -1.0, std::numeric_limits<double>::infinity(), std::nan("")}) {
+    s = SqpSettings{};
+    s.proximal_weight = w;
+    EXPECT_EQ(s.Validate(), "mpc.sqp.proximal_weight must be finite and positive") << w;
+  }
 }
 
 TEST(Globalization, FirstExceededNamesTheFirstKindOverItsToleranceAndCountsNaNAsOver) {

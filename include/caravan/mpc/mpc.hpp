@@ -93,6 +93,7 @@ struct MpcStats {
   ConstraintKind over_tolerance = ConstraintKind::kCount;
   int extra_iterations = 0;  ///< accepted SQP steps beyond the budget, taken because the plan was over tolerance
   int refinements = 0;       ///< QP re-solves with a predicted active set (SqpSettings::active_set_refinements)
+  int proximal_solves = 0;   ///< QP re-solves with a proximal term after a failed search (SqpSettings::proximal_retries)
   /// Wall time of the linearizations (derivatives, cost blocks) [ms].
   double time_derivatives_ms = 0.0;
   /// Wall time of the QP solves [ms].

@@ -191,6 +191,9 @@ class OcpProblem {
   /// settings().threads > 1 the stages are shared out over the problem's StagePool (copies of the
   /// problem share it: do not linearize two copies at once).
   double Linearize(const OcpIterate& it, OcpQp& qp);
+  /// The Gauss-Newton cost blocks (Q, q, R, S, r) of the QP at `it`, as Linearize writes them, without
+  /// the dynamics (A, B, b untouched): undoes a RefineCostModel. Returns the cost at `it`.
+  double LinearizeCost(const OcpIterate& it, OcpQp& qp);
   /// Rebuilds the cost blocks (Q, q, R, S, r) of `qp`, linearized at `it`, with the inequality rows
   /// that the QP step `step` predicts active: a row inactive at `it` (h <= -eps) whose linear
   /// prediction h + J d is active enters with the penalty's second-order expansion about the

@@ -100,6 +100,18 @@ struct SqpSettings {
   int active_set_refinements = 2;
   /// Trigger of a refinement, as a fraction of the kind's tolerance.
   double refine_trigger = 0.1;
+  /// Levenberg-Marquardt retries of a line search that failed: the QP is solved again with a proximal
+  /// term rho |du|^2 on every input (rho added to the diagonal of each stage's R, in the inputs' own
+  /// units: N, m, N m), rho = proximal_weight x 100^j for j = 0 .. proximal_retries - 1, and the first
+  /// step whose full length passes the line search's test is taken. Only a search that failed is
+  /// retried, so a run whose searches all succeed is unchanged. It answers steps the Gauss-Newton model
+  /// finds almost free: the foot forces' weight W_f is 1e-8, so force redistributions inside the
+  /// friction cones cost nothing until they hit a penalty inactive at the linearization point, and the
+  /// step runs tens of newtons into it (the arm-joint polytope's first solve: 52 N steps rejected 14
+  /// times). Each retry costs one QP solve and one merit evaluation. 0 disables.
+  int proximal_retries = 4;
+  /// rho of the first retry [cost / unit^2].
+  double proximal_weight = 1e-6;
   /// When a plan counts as within its constraints (kOverTolerance otherwise).
   ConstraintTolerances tolerance;
   /// Empty when valid, else a message naming the field.
@@ -122,6 +134,7 @@ struct SqpStats {
   double alpha = 1.0;
   int extra_iterations = 0;  ///< accepted steps beyond the budget, taken because the plan was over tolerance
   int refinements = 0;       ///< QP re-solves with a predicted active set (SqpSettings::active_set_refinements)
+  int proximal_solves = 0;   ///< QP re-solves with a proximal term after a failed search (SqpSettings::proximal_retries)
   /// Largest violation per ConstraintKind at the returned iterate, in the kind's units.
   std::array<double, kNumConstraintKinds> max_violation{};
   /// The first kind over its tolerance at the returned iterate (kCount when none).
@@ -166,6 +179,10 @@ class SqpSolver {
   void KeepGradient(int N);                       ///< qp_.q, r into gradient_q_, r_ (before a refinement)
   double Slope(bool kept_gradient, int N) const;  ///< the cost's gradient . step_
   void RefineStep(OcpProblem& problem, const OcpIterate& it, SqpStats& stats);
+  /// The Levenberg-Marquardt retries (SqpSettings::proximal_retries) of a failed search from `it`:
+  /// true with trial_, *merit and *l1 of the accepted step, else step_ and trial_ are unspecified.
+  bool ProximalRetry(OcpProblem& problem, const OcpIterate& it, bool kept_gradient, bool extra, double merit0,
+                     double defect_l1, SqpStats& stats, double* merit, double* l1);
   SqpSettings settings_;
   OcpQp qp_;
   OcpQpSolution step_;
@@ -175,6 +192,7 @@ class SqpSolver {
   std::vector<Eigen::VectorXd> gradient_q_, gradient_r_;     ///< the cost's gradient while the model is refined
   OcpQpSolution best_step_;                                  ///< the step a refinement must improve on
   OcpQpSolution plain_step_;                                 ///< the unrefined step, while a refinement is tried
+  std::vector<Eigen::VectorXd> input_diagonal_;              ///< the diagonals of R while a proximal term is tried
   std::unique_ptr<OcpQpSolver> qp_solver_;
   double nu_ = 0.0;
 };
