@@ -184,11 +184,23 @@ TEST(Experiments, RampTheTeamCarriesThePayloadToTheTopPlateau) {
 // the limits: every plan's leg and hand torques within the actuator tolerance (at most 1 % of the
 // plans over any tolerance), the plant's leg torques within the URDF efforts, each hand torque axis
 // within hand_torque_limit (|tau_h| <= sqrt(3) of it).
-void ExpectCarriesAtTheCommandedSpeed(const std::string& name, bool actuator = false) {
+// `arm_joints`: with mpc.constraints.arm_joints on (the arm-joint polytope), held to the same plan
+// tolerance. `line_search`: with mpc.sqp.rti_line_search on, which the limits need on some scenarios
+// (README, "Actuator limits").
+void ExpectCarriesAtTheCommandedSpeed(const std::string& name, bool actuator = false, bool arm_joints = false,
+                                      bool line_search = false) {
   Scenario s = Shipped(name);
   if (actuator) {
     s.config.mpc.ocp.constraints.actuator = true;
     s.name += " with the actuator limits";
+  }
+  if (arm_joints) {
+    s.config.mpc.ocp.constraints.arm_joints = true;
+    s.name += " with the arm-joint limits";
+  }
+  if (line_search) {
+    s.config.mpc.sqp.rti_line_search = true;
+    s.name += " and the line search";
   }
   ASSERT_GE(s.config.duration - s.config.velocity_error_from, 10.0 - 1e-9);
   ASSERT_NEAR(s.config.velocity_error_from, 1.0, 1e-12);
@@ -287,6 +299,23 @@ TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeedWithinTheActuatorLimits) 
 }
 TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeedWithinTheActuatorLimits) {
   ExpectCarriesAtTheCommandedSpeed("team4", true);
+}
+// With the line search in every real-time iteration (and its Levenberg-Marquardt retries) the crawl
+// holds the legs' limits and the hand box too, and the gaits hold the arm-joint polytope.
+TEST(Experiments, CrawlCarriesAtTheCommandedSpeedWithinTheActuatorLimitsWithTheLineSearch) {
+  ExpectCarriesAtTheCommandedSpeed("crawl", true, false, true);
+}
+TEST(Experiments, TrotCarriesAtTheCommandedSpeedWithinTheArmJointLimitsWithTheLineSearch) {
+  ExpectCarriesAtTheCommandedSpeed("trot", false, true, true);
+}
+TEST(Experiments, PronkCarriesAtTheCommandedSpeedWithinTheArmJointLimitsWithTheLineSearch) {
+  ExpectCarriesAtTheCommandedSpeed("pronk", false, true, true);
+}
+TEST(Experiments, TeamOfThreeCarriesAtTheCommandedSpeedWithinTheArmJointLimitsWithTheLineSearch) {
+  ExpectCarriesAtTheCommandedSpeed("team3", false, true, true);
+}
+TEST(Experiments, TeamOfFourCarriesAtTheCommandedSpeedWithinTheArmJointLimitsWithTheLineSearch) {
+  ExpectCarriesAtTheCommandedSpeed("team4", false, true, true);
 }
 
 }  // namespace
