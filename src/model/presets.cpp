@@ -332,8 +332,26 @@ RobotPresetDetails BuildPreset(const YAML::Node& root, const PresetReader& in, c
     for (const UrdfJoint& j : tree->joints) {
       if (j.type != JointType::kRevolute || !chain.count(j.child) || !(j.effort > 0.0)) continue;
       const Eigen::Isometry3d X_TJ = X_TA * arm->X_RL.at(j.child);  // the joint frame = its child's frame
+      // The links the joint carries: those with j.child among their ancestors (or j.child itself).
+      Vec3 moment = Vec3::Zero();
+      for (const UrdfLink& link : tree->links) {
+        if (!link.inertial || !arm->X_RL.count(link.name)) continue;
+        bool beyond = false;
+        for (std::string l = link.name;;) {
+          if (l == j.child) {
+            beyond = true;
+            break;
+          }
+          const auto up = arm->parent_link.find(l);
+          if (up == arm->parent_link.end()) break;
+          l = up->second;
+        }
+        if (!beyond) continue;
+        const Vec3 c_T = X_TA * (arm->X_RL.at(link.name) * link.inertial->X_LI.translation());
+        moment += link.inertial->mass * (c_T - X_TJ.translation());
+      }
       robot.arm_joints.push_back(ArmJointLimit{j.name, (X_TJ.linear() * j.axis).normalized(), X_TJ.translation(),
-                                               j.effort});
+                                               j.effort, moment});
     }
   }
   for (int f = 0; f < kNumFeet; ++f) {

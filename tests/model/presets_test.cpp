@@ -488,5 +488,38 @@ TEST(RobotPresets, ArmJointLoadsAreTheVirtualWorkOfTheHandWrench) {
   EXPECT_GT(largest, 1.0);  // the wrench loads the arm
 }
 
+// The arm's own weight in the same rows: a_j . (s_j x g) is gravity's generalized force on joint j,
+// M g . dc/dq_j with c the arm's CoM (the URDF's lumped arm at perturbed angles) and M its mass: only
+// the links beyond the joint move with it. At the nominal pose it loads the elbow (joint3) by about
+// 4 N m (scripts/arm_loads.py).
+TEST(RobotPresets, ArmJointGravityLoadsAreTheVirtualWorkOfTheArmsWeight) {
+  std::string error;
+  const auto details = LoadRobotPresetDetails("laikago", &error);
+  ASSERT_TRUE(details) << error;
+  const RobotDescription& r = details->robot;
+  ASSERT_EQ(r.arm_joints.size(), 6u);
+  const Vec3 g(0.0, 0.0, -9.81);
+  const auto arm_com = [&](const std::map<std::string, double>& q, double* mass) {
+    const auto arm = LumpUrdf(details->arm_urdf, q, nullptr);
+    EXPECT_TRUE(arm);
+    *mass = arm->total_mass;
+    return Vec3(details->arm_mount * arm->com_R);
+  };
+  for (const ArmJointLimit& joint : r.arm_joints) {
+    const double h = 1e-6;
+    auto plus = details->arm_joints, minus = details->arm_joints;
+    plus[joint.name] += h;
+    minus[joint.name] -= h;
+    double mass = 0.0;
+    const Vec3 dc = (arm_com(plus, &mass) - arm_com(minus, &mass)) / (2 * h);
+    const double expected = mass * g.dot(dc);
+    EXPECT_NEAR(joint.axis_B.dot(joint.mass_moment_B.cross(g)), expected, 1e-6 * (1.0 + std::abs(expected))) << joint.name;
+    if (joint.name == "joint3") {
+      EXPECT_GT(std::abs(expected), 3.0);
+      EXPECT_LT(std::abs(expected), 6.0);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace caravan

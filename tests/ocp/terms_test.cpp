@@ -42,10 +42,12 @@ void Build(Problem& pb, unsigned seed, double ditch_margin = 0.0,
     r.hip_offset = 0.04;
     r.hand_torque_limit = 30.0;
     // Four arm joints: two blocks of rows (3 + 1), axes not along the body axes.
-    r.arm_joints = {{"j1", Vec3(0.0, 0.0, 1.0), Vec3(0.2, 0.0, 0.1), 30.0},
-                    {"j2", Vec3(0.0, 1.0, 0.0), Vec3(0.2, 0.0, 0.15), 60.0},
-                    {"j3", Vec3(0.0, 0.6, 0.8), Vec3(-0.1, 0.02, 0.4), 30.0},
-                    {"j4", Vec3(0.8, 0.0, 0.6), Vec3(0.15, 0.0, 0.35), 30.0}};
+    // Their links' weight too (mass moments not along the axes), so that its rotation with the body
+    // enters the Jacobians checked below.
+    r.arm_joints = {{"j1", Vec3(0.0, 0.0, 1.0), Vec3(0.2, 0.0, 0.1), 30.0, Vec3(0.4, 0.05, 0.3)},
+                    {"j2", Vec3(0.0, 1.0, 0.0), Vec3(0.2, 0.0, 0.15), 60.0, Vec3(0.35, -0.02, 0.25)},
+                    {"j3", Vec3(0.0, 0.6, 0.8), Vec3(-0.1, 0.02, 0.4), 30.0, Vec3(0.3, 0.1, -0.05)},
+                    {"j4", Vec3(0.8, 0.0, 0.6), Vec3(0.15, 0.0, 0.35), 30.0, Vec3(0.1, 0.02, 0.08)}};
   }
   Terrain terrain;
   terrain.height = std::make_shared<RampTerrain>(0.6, 0.4, 0.5);

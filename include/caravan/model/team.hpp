@@ -30,6 +30,9 @@ struct ArmJointLimit {
   Vec3 axis_B = Vec3::UnitZ();   ///< a: unit axis, body frame
   Vec3 origin_B = Vec3::Zero();  ///< o: a point on the axis, relative to the CoM, body frame [m]
   double effort = 0.0;           ///< [N m]
+  /// s: first mass moment of the arm's links beyond the joint about o, sum m_l (c_l - o), body frame,
+  /// at the nominal pose [kg m]: their weight loads the joint with a . (s x g_B).
+  Vec3 mass_moment_B = Vec3::Zero();
 };
 
 /// One one-armed quadruped, lumped into a single rigid body (Assumptions 1 and 2).

@@ -14,10 +14,11 @@ namespace {
 /// leg) writes no rows here: the leg reach (8a) is what keeps it in range.
 /// Hand (mpc.constraints.actuator): each axis of each hand torque stays within hand_torque_limit: +-tau_h - limit <= 0 (a box
 /// from the arm's weakest joint, for robots without arm kinematics). Arm (mpc.constraints.arm_joints),
-/// with the arm's joints known (RobotDescription::arm_joints): each joint's load from the hand wrench at the nominal arm pose,
-/// tau_j = a_j . (tau_h + (r^_h - o_j) x f_h) in the body frame, stays within its effort:
-/// +-tau_j - effort_j <= 0, a polytope of hand wrenches the arm can hold (the arm's own weight and the
-/// arm's motion away from the nominal pose are not modelled).
+/// with the arm's joints known (RobotDescription::arm_joints): each joint's load from the hand wrench and
+/// the arm's own weight at the nominal arm pose, tau_j = a_j . (tau_h + (r^_h - o_j) x f_h + s_j x g_B)
+/// in the body frame (s_j the links' first mass moment beyond the joint, g_B = R' g), stays within its
+/// effort: +-tau_j - effort_j <= 0, a polytope of hand wrenches the arm can hold (the arm's motion away
+/// from the nominal pose is not modelled).
 class ActuatorLimits final : public NamedTerm {
  public:
   ActuatorLimits() : NamedTerm("actuator_limits", "-", true) {}
@@ -95,6 +96,7 @@ class ActuatorLimits final : public NamedTerm {
       if (on.arm_joints && num_arm > 0) {
         const Vec3 f_B = R_WB.transpose() * u.f_h;
         const Vec3 t_B = R_WB.transpose() * u.tau_h;
+        const Vec3 g_B = R_WB.transpose() * v.model.team.gravity;
         for (int first = 0; first < num_arm; first += 3) {
           const int n = std::min(3, num_arm - first);
           for (const double sign : {1.0, -1.0}) {
@@ -102,7 +104,8 @@ class ActuatorLimits final : public NamedTerm {
             for (int m = 0; m < n; ++m) {
               const ArmJointLimit& joint_m = robot.arm_joints[static_cast<size_t>(first + m)];
               const Vec3 c = joint_m.axis_B.cross(robot.hand_offset_B - joint_m.origin_B);
-              r.h(m) = sign * (c.dot(f_B) + joint_m.axis_B.dot(t_B)) - joint_m.effort;
+              const Vec3 w = joint_m.axis_B.cross(joint_m.mass_moment_B);  // a . (s x g) = (a x s) . g
+              r.h(m) = sign * (c.dot(f_B) + joint_m.axis_B.dot(t_B) + w.dot(g_B)) - joint_m.effort;
             }
             if (jac) {
               auto df = r.AddVar(true, RobotInputOffset(i) + kOcpHandForce, 3);
@@ -114,7 +117,9 @@ class ActuatorLimits final : public NamedTerm {
                 df.row(m) = sign * c.transpose() * R_WB.transpose();
                 dt.row(m) = sign * joint_m.axis_B.transpose() * R_WB.transpose();
                 // d(R' v) = [R' v]x dtheta for a right perturbation.
-                dth.row(m) = sign * (c.transpose() * Skew(f_B) + joint_m.axis_B.transpose() * Skew(t_B));
+                const Vec3 w = joint_m.axis_B.cross(joint_m.mass_moment_B);
+                dth.row(m) = sign * (c.transpose() * Skew(f_B) + joint_m.axis_B.transpose() * Skew(t_B) +
+                                     w.transpose() * Skew(g_B));
               }
             }
             sink.Inequality(PenaltyFamily::kActuator, r);
