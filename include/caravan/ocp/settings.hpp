@@ -75,8 +75,9 @@ struct ConstraintSwitches {
   /// leg_kinematics.hpp) within the robot's leg_torque_limit and each axis of each hand torque within its
   /// hand_torque_limit. Off by default: the paper's plans assume unlimited hands and legs.
   bool actuator = false;
-  /// Arm joint limits (not in the paper): each arm joint's load from the hand wrench at the nominal arm
-  /// pose within its effort (RobotDescription::arm_joints; penalty family kActuator). Off by default.
+  /// Arm joint limits (not in the paper): each arm joint's load from the hand wrench and the arm's own
+  /// weight at the nominal arm pose within its effort (RobotDescription::arm_joints; penalty family
+  /// kActuator). Off by default; README "Actuator limits" recommends mpc.sqp.rti_line_search with it.
   bool arm_joints = false;
 };
 
