@@ -308,6 +308,9 @@ TEST(Experiments, CrawlCarriesAtTheCommandedSpeedWithinTheActuatorLimitsWithTheL
 TEST(Experiments, TrotCarriesAtTheCommandedSpeedWithinTheArmJointLimitsWithTheLineSearch) {
   ExpectCarriesAtTheCommandedSpeed("trot", false, true, true);
 }
+TEST(Experiments, TrotCarriesAtTheCommandedSpeedWithinEveryLimitWithTheLineSearch) {
+  ExpectCarriesAtTheCommandedSpeed("trot", true, true, true);
+}
 TEST(Experiments, PronkCarriesAtTheCommandedSpeedWithinTheArmJointLimitsWithTheLineSearch) {
   ExpectCarriesAtTheCommandedSpeed("pronk", false, true, true);
 }
