@@ -185,6 +185,19 @@ void SqpSolver::CountFallbacks(SqpStats& stats) const {
   }
 }
 
+double SqpSolver::StepMax(int N) const {
+  double m = 0.0;
+  for (int k = 0; k < N; ++k) m = std::max(m, step_.u[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
+  for (int k = 0; k <= N; ++k) m = std::max(m, step_.x[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
+  return m;
+}
+
+bool SqpSolver::FilterAccepts(OcpProblem& problem, double l1, double defect_l1, const SqpStats& stats) {
+  if (l1 > defect_l1) return false;
+  problem.Violations(trial_, trial_violation_.data());
+  return settings_.tolerance.Excess(trial_violation_) <= kFilterDecrease * settings_.tolerance.Excess(stats.max_violation);
+}
+
 bool SqpSolver::ProximalRetry(OcpProblem& problem, const OcpIterate& it, bool kept_gradient, bool extra, double merit0,
                               double defect_l1, SqpStats& stats, double* merit, double* l1) {
   const int N = problem.horizon();
@@ -213,11 +226,8 @@ bool SqpSolver::ProximalRetry(OcpProblem& problem, const OcpIterate& it, bool ke
     problem.Defects(trial_, *l1, mx);
     *merit = problem.Cost(trial_) + nu_ * *l1;
     if (!std::isfinite(*merit)) continue;
-    accepted = *merit <= merit0 + settings_.armijo * std::min(directional, 0.0);
-    if (!accepted && extra && *l1 <= defect_l1) {  // the extra iterations' filter entry, as in Solve
-      problem.Violations(trial_, trial_violation_.data());
-      accepted = settings_.tolerance.Excess(trial_violation_) <= kFilterDecrease * settings_.tolerance.Excess(stats.max_violation);
-    }
+    accepted = *merit <= merit0 + settings_.armijo * std::min(directional, 0.0) ||
+               (extra && FilterAccepts(problem, *l1, defect_l1, stats));  // the extra iterations' filter entry
   }
   for (int k = 0; k < N; ++k) qp_.R[static_cast<size_t>(k)].diagonal() = input_diagonal_[static_cast<size_t>(k)];
   return accepted;
@@ -265,14 +275,13 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
     }
     // Merit: cost + nu |defects|_1 (the defects are the QP's b). nu exceeds the multipliers so the
     // QP step is a descent direction of the exact-penalty merit function.
-    double defect_l1 = 0.0, defect_max = 0.0, lam_max = 0.0, step_max = 0.0;
+    double defect_l1 = 0.0, defect_max = 0.0, lam_max = 0.0;
     for (int k = 0; k < N; ++k) {
       defect_l1 += qp_.b[static_cast<size_t>(k)].lpNorm<1>();
       defect_max = std::max(defect_max, qp_.b[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
       lam_max = std::max(lam_max, step_.lam[static_cast<size_t>(k + 1)].lpNorm<Eigen::Infinity>());
-      step_max = std::max(step_max, step_.u[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
     }
-    for (int k = 0; k <= N; ++k) step_max = std::max(step_max, step_.x[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
+    double step_max = StepMax(N);
     nu_ = std::max(nu_, 2.0 * lam_max);
     const double merit0 = cost + nu_ * defect_l1;
     double directional = Slope(refined, N) - nu_ * defect_l1;
@@ -329,12 +338,9 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
       // entry) even when the merit, dominated by the stiff penalties, went up.
       // The dynamics defects may not grow on that path: a plan that meets the tolerances by
       // leaving its dynamics is worse, not better (measured: defects of 1.8 on the push).
-      if (extra && std::isfinite(merit) && l1 <= defect_l1) {
-        problem.Violations(trial_, trial_violation_.data());
-        if (settings_.tolerance.Excess(trial_violation_) <= kFilterDecrease * settings_.tolerance.Excess(stats.max_violation)) {
-          accepted = true;
-          break;
-        }
+      if (extra && std::isfinite(merit) && FilterAccepts(problem, l1, defect_l1, stats)) {
+        accepted = true;
+        break;
       }
       alpha *= settings_.backtrack;
     }
@@ -345,9 +351,7 @@ SqpStats SqpSolver::Solve(OcpProblem& problem, OcpIterate& it, int max_iteration
         ProximalRetry(problem, it, refined, extra, merit0, defect_l1, stats, &merit, &proximal_l1)) {
       accepted = true;
       alpha = 1.0;
-      step_max = 0.0;
-      for (int k = 0; k < N; ++k) step_max = std::max(step_max, step_.u[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
-      for (int k = 0; k <= N; ++k) step_max = std::max(step_max, step_.x[static_cast<size_t>(k)].lpNorm<Eigen::Infinity>());
+      step_max = StepMax(N);
       stats.step_norm = step_max;
     }
     if (!accepted) {

@@ -179,6 +179,10 @@ class SqpSolver {
   void KeepGradient(int N);                       ///< qp_.q, r into gradient_q_, r_ (before a refinement)
   double Slope(bool kept_gradient, int N) const;  ///< the cost's gradient . step_
   void RefineStep(OcpProblem& problem, const OcpIterate& it, SqpStats& stats);
+  double StepMax(int N) const;  ///< the largest entry of step_
+  /// The extra iterations' filter entry for trial_: defects not grown (l1 <= defect_l1) and the worst
+  /// excess over the tolerances at most kFilterDecrease of the current one (stats.max_violation).
+  bool FilterAccepts(OcpProblem& problem, double l1, double defect_l1, const SqpStats& stats);
   /// The Levenberg-Marquardt retries (SqpSettings::proximal_retries) of a failed search from `it`:
   /// true with trial_, *merit and *l1 of the accepted step, else step_ and trial_ are unspecified.
   bool ProximalRetry(OcpProblem& problem, const OcpIterate& it, bool kept_gradient, bool extra, double merit0,
